@@ -1,0 +1,43 @@
+# make demo : set everything up, render every sample scene in every style into out/
+# make test : set everything up, run the whole test suite (both supported Blenders)
+.PHONY: demo test test-core test-blender45 venv venv45 bench clean
+
+# Blender 5.2 LTS needs Python 3.13; Blender 4.5 LTS needs Python 3.11.
+PYTHON313 ?= $(shell command -v python3.13 2>/dev/null || ls -d $$HOME/.pyenv/versions/3.13*/bin/python3.13 2>/dev/null | tail -n 1)
+PYTHON311 ?= $(shell command -v python3.11 2>/dev/null || ls -d $$HOME/.pyenv/versions/3.11*/bin/python3.11 2>/dev/null | tail -n 1)
+BPY_5 ?= bpy==5.2.3
+BPY_4 ?= bpy==4.5.*
+
+VENV := .venv
+VENV45 := .venv-blender45
+
+venv: $(VENV)/.installed
+venv45: $(VENV45)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	@test -n "$(PYTHON313)" || { echo "Python 3.13 is needed for Blender 5.2 (bpy). Install it (e.g. 'pyenv install 3.13') or set PYTHON313=/path/to/python3.13"; exit 2; }
+	$(PYTHON313) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install -q --upgrade pip
+	$(VENV)/bin/python -m pip install -q "$(BPY_5)" -e ".[test]"
+	touch $@
+
+$(VENV45)/.installed: pyproject.toml
+	@test -n "$(PYTHON311)" || { echo "Python 3.11 is needed for Blender 4.5 (bpy). Install it or set PYTHON311=/path/to/python3.11"; exit 2; }
+	$(PYTHON311) -m venv $(VENV45)
+	$(VENV45)/bin/python -m pip install -q --upgrade pip
+	$(VENV45)/bin/python -m pip install -q "$(BPY_4)" "numpy<2" -e ".[test]"
+	touch $@
+
+demo: venv
+	$(VENV)/bin/python scripts/demo.py
+
+test: venv venv45
+	$(VENV)/bin/python -m pytest -q tests
+	$(VENV45)/bin/python -m pytest -q tests/blender
+
+bench: venv
+	$(VENV)/bin/python scripts/bench_core.py
+	$(VENV)/bin/python scripts/bench_batch.py
+
+clean:
+	rm -rf $(VENV) $(VENV45) out dist build *.egg-info

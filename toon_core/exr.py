@@ -1,0 +1,311 @@
+"""Reading render passes from multilayer OpenEXR files (and writing them, for tests and tools).
+
+Blender 5.x writes one part per pass (``ViewLayer.Depth`` holding
+``ViewLayer.Depth.Z``, ...); Blender 4.x writes one part whose channels carry
+older pass names (``ViewLayer.DiffCol.R``, ``ViewLayer.IndexOB.X``).  Both are
+read the same way, by channel name.  Files from other renderers are read through
+an explicit ``pass_map`` of roles to channel names.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_path
+from .errors import PassError
+from .passes import REQUIRED_ROLES, Passes
+
+EXR_MAGIC = b"\x76\x2f\x31\x01"
+
+# role -> (Blender pass names, 5.x first, then 4.x; channel suffixes)
+BLENDER_PASSES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "depth": (("Depth",), ("Z",)),
+    "normal": (("Normal",), ("X", "Y", "Z")),
+    "albedo": (("Diffuse Color", "DiffCol"), ("R", "G", "B")),
+    "light_direct": (("Diffuse Direct", "DiffDir"), ("R", "G", "B")),
+    "light_indirect": (("Diffuse Indirect", "DiffInd"), ("R", "G", "B")),
+    "alpha": (("Combined",), ("A",)),
+    "object_index": (("Object Index", "IndexOB"), ("X",)),
+}
+
+WHERE_TO_ENABLE = {
+    "depth": "View Layer Properties ▸ Passes ▸ Data ▸ Z",
+    "normal": "View Layer Properties ▸ Passes ▸ Data ▸ Normal",
+    "albedo": "View Layer Properties ▸ Passes ▸ Light ▸ Diffuse ▸ Color",
+    "light": "View Layer Properties ▸ Passes ▸ Light ▸ Diffuse ▸ Direct and Indirect",
+    "alpha": "Render Properties ▸ Film ▸ Transparent",
+    "object_index": "View Layer Properties ▸ Passes ▸ Data ▸ Object Index (Cycles)",
+}
+
+_VECTOR_SUFFIXES = (("X", "Y", "Z"), ("R", "G", "B"))
+
+
+@dataclass(frozen=True)
+class ExrContents:
+    """What an EXR holds: channels by full name (file order), headers merged, layer names."""
+
+    channels: dict[str, np.ndarray]
+    header: dict
+    size: tuple[int, int]  # (width, height) of the first part
+
+
+def read_exr(path: str | os.PathLike, *, header_only: bool = False) -> ExrContents:
+    """Every channel of every part of an EXR file, by name.  Raises PassError on bad files."""
+    import OpenEXR
+
+    path = Path(path)
+    if not path.exists():
+        raise PassError(f"{path}: no such file")
+    if path.is_dir():
+        raise PassError(f"{path} is a folder, not an EXR file")
+    with open(path, "rb") as handle:
+        magic = handle.read(4)
+    if magic != EXR_MAGIC:
+        raise PassError(f"{path} is not an OpenEXR file (render to OpenEXR MultiLayer in Blender)")
+    try:
+        with OpenEXR.File(str(path), separate_channels=True, header_only=header_only) as exr:
+            channels: dict[str, np.ndarray] = {}
+            header: dict = {}
+            size = None
+            for part in exr.parts:
+                for key, value in part.header.items():
+                    header.setdefault(key, value)
+                if size is None:
+                    (x0, y0), (x1, y1) = part.header["dataWindow"]
+                    size = (int(x1 - x0 + 1), int(y1 - y0 + 1))
+                if not header_only:
+                    for name, channel in part.channels.items():
+                        channels[name] = channel.pixels
+                else:
+                    for channel in part.header.get("channels", []):
+                        channels[channel.name] = None
+    except RuntimeError as error:
+        raise PassError(
+            f"{path}: cannot read it as OpenEXR (truncated or damaged file?): {error}"
+        ) from None
+    return ExrContents(channels=channels, header=header, size=size or (0, 0))
+
+
+def blender_layers(channel_names) -> dict[str, dict[str, str]]:
+    """Blender view layers in a list of channel names: layer -> {"Depth.Z": full name, ...}.
+
+    Names are ``<layer>.<pass>.<channel>`` (the layer may itself contain dots);
+    only known pass names count, in file order.
+    """
+    known = {name for names, _ in BLENDER_PASSES.values() for name in names}
+    layers: dict[str, dict[str, str]] = {}
+    for full in channel_names:
+        pieces = full.rsplit(".", 2)
+        if len(pieces) == 3:
+            layer, pass_name, channel = pieces
+        elif len(pieces) == 2:
+            layer, (pass_name, channel) = "", pieces
+        else:
+            continue
+        if pass_name in known:
+            layers.setdefault(layer, {})[f"{pass_name}.{channel}"] = full
+    return layers
+
+
+def describe_roles(contents: ExrContents, *, layer: str | None = None, pass_map=None) -> dict[str, list[str]]:
+    """Role -> channel names that :func:`read_passes` would use (roles found only)."""
+    found, _, _ = _find_roles(contents, "", layer, pass_map)
+    return found
+
+
+def read_passes(
+    path: str | os.PathLike,
+    *,
+    layer: str | None = None,
+    pass_map: dict[str, str] | None = None,
+    normal_space: str = "world",
+) -> Passes:
+    """Read one frame's passes from a multilayer OpenEXR.
+
+    Parameters
+    ----------
+    path : EXR file written by Blender 4.x or 5.x, or by any renderer with ``pass_map``.
+    layer : view layer name; default the first in the file.
+    pass_map : role -> channel name, e.g. ``{"depth": "Z", "normal": "N", "albedo": "albedo"}``.
+        Roles: depth, normal, albedo, light, alpha, object_index.  A name is a channel,
+        or the prefix of ``.X/.Y/.Z`` or ``.R/.G/.B`` channels.  Roles not in the map
+        are looked up under Blender's names.
+    normal_space : "world" (Blender) or "camera" (+Z towards the viewer).
+
+    The file's ``worldToCamera`` attribute, when present, becomes ``world_to_camera``.
+    """
+    contents = read_exr(path)
+    found, arrays, layer_name = _find_roles(contents, str(path), layer, pass_map)
+    missing = [role for role in REQUIRED_ROLES if role not in arrays]
+    if missing:
+        raise PassError(_missing_message(path, missing, contents, layer_name))
+    matrix = contents.header.get("worldToCamera")
+    return Passes(
+        depth=arrays["depth"],
+        normal=arrays["normal"],
+        albedo=arrays["albedo"],
+        light=arrays.get("light"),
+        alpha=arrays.get("alpha"),
+        object_index=arrays.get("object_index"),
+        world_to_camera=None if matrix is None else np.asarray(matrix, dtype=np.float32),
+        normal_space=normal_space,
+        source=str(path),
+    )
+
+
+def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
+    names = list(contents.channels)
+    layers = blender_layers(names)
+    if layer is not None and layer not in layers:
+        available = ", ".join(repr(name) for name in layers) or "none"
+        raise PassError(f"{path}: no view layer named {layer!r}; layers in the file: {available}")
+    layer_name = layer if layer is not None else next(iter(layers), None)
+    blender = layers.get(layer_name, {})
+
+    found: dict[str, list[str]] = {}
+    for role, (pass_names, suffixes) in BLENDER_PASSES.items():
+        for pass_name in pass_names:
+            keys = [f"{pass_name}.{suffix}" for suffix in suffixes]
+            if all(key in blender for key in keys):
+                found[role] = [blender[key] for key in keys]
+                break
+    light = found.pop("light_direct", []), found.pop("light_indirect", [])
+    if light[0] or light[1]:
+        found["light"] = light[0] + light[1]
+
+    for role, name in (pass_map or {}).items():
+        if role not in _MAP_WIDTH:
+            raise PassError(f"pass map: unknown role {role!r}; roles are {', '.join(_MAP_WIDTH)}")
+        found[role] = _mapped_channels(path, role, name, names)
+
+    arrays = {}
+    for role, channel_names in found.items():
+        stack = [contents.channels[name] for name in channel_names]
+        if role == "light" and len(stack) == 6:
+            arrays[role] = np.stack(stack[:3], axis=-1) + np.stack(stack[3:], axis=-1)
+        elif len(stack) == 1:
+            arrays[role] = stack[0]
+        else:
+            arrays[role] = np.stack(stack, axis=-1)
+    return found, arrays, layer_name
+
+
+_MAP_WIDTH = {"depth": 1, "normal": 3, "albedo": 3, "light": 3, "alpha": 1, "object_index": 1}
+
+
+def _mapped_channels(path: str, role: str, name: str, names: list[str]) -> list[str]:
+    if _MAP_WIDTH[role] == 1:
+        if name in names:
+            return [name]
+    else:
+        for suffixes in _VECTOR_SUFFIXES:
+            candidates = [f"{name}.{s}" for s in suffixes]
+            if all(c in names for c in candidates):
+                return candidates
+    shape = "a channel" if _MAP_WIDTH[role] == 1 else "a prefix of .X/.Y/.Z or .R/.G/.B channels"
+    raise PassError(
+        f"{path}: pass map {role}={name!r} matches nothing ({role} needs {shape}); "
+        f"channels in the file: {', '.join(names)}"
+    )
+
+
+def _missing_message(path, missing, contents: ExrContents, layer_name) -> str:
+    lines = []
+    for role in missing:
+        lines.append(f"{path}: no {role} pass. Enable it in Blender: {WHERE_TO_ENABLE[role]}.")
+    shown = ", ".join(list(contents.channels)[:40]) or "no channels"
+    if len(contents.channels) > 40:
+        shown += f", ... ({len(contents.channels)} in all)"
+    where = f" (view layer {layer_name!r})" if layer_name else ""
+    lines.append(f"The file{where} has: {shown}.")
+    lines.append(
+        "For files from other renderers, name the channels with --pass ROLE=NAME "
+        "(pass_map={'depth': 'Z', ...})."
+    )
+    return "\n".join(lines)
+
+
+def write_passes(
+    path: str | os.PathLike,
+    passes: Passes,
+    *,
+    layer: str = "ViewLayer",
+    layout: str = "blender5",
+) -> Path:
+    """Write passes as Blender would: ``layout`` "blender5" (a part per pass) or "blender4" (one part).
+
+    Alpha becomes ``Combined.A`` (with RGB = albedo).  ``world_to_camera`` becomes the
+    ``worldToCamera`` attribute.  Written atomically.
+    """
+    import OpenEXR
+
+    if layout not in ("blender5", "blender4"):
+        raise ValueError(f"layout must be 'blender5' or 'blender4', got {layout!r}")
+    old = layout == "blender4"
+    groups: list[tuple[str, dict[str, np.ndarray]]] = []
+
+    def add(pass_5, pass_4, suffixes, array):
+        pass_name = pass_4 if old else pass_5
+        planes = [array] if array.ndim == 2 else [array[..., i] for i in range(array.shape[-1])]
+        groups.append((
+            f"{layer}.{pass_name}",
+            {f"{layer}.{pass_name}.{s}": np.ascontiguousarray(p, dtype=np.float32) for s, p in zip(suffixes, planes)},
+        ))
+
+    if passes.alpha is not None:
+        combined = np.concatenate([passes.albedo, passes.alpha[..., None]], axis=-1)
+        add("Combined", "Combined", "RGBA", combined)
+    add("Depth", "Depth", "Z", passes.depth)
+    add("Normal", "Normal", "XYZ", passes.normal)
+    add("Diffuse Color", "DiffCol", "RGB", passes.albedo)
+    if passes.light is not None:
+        add("Diffuse Direct", "DiffDir", "RGB", passes.light)
+    if passes.object_index is not None:
+        add("Object Index", "IndexOB", "X", passes.object_index)
+
+    def header():
+        h = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+        if passes.world_to_camera is not None:
+            h["worldToCamera"] = np.asarray(passes.world_to_camera, dtype=np.float32)
+        return h
+
+    with atomic_path(path) as temporary:
+        if old:
+            merged = {name: plane for _, planes in groups for name, plane in planes.items()}
+            OpenEXR.File(header(), merged).write(str(temporary))
+        else:
+            parts = [OpenEXR.Part(header(), planes, name=name) for name, planes in groups]
+            OpenEXR.File(parts).write(str(temporary))
+    return Path(path)
+
+
+_HEADER_KEYS_MANAGED_BY_OPENEXR = {"channels", "chunkCount", "name", "type", "dataWindow", "displayWindow"}
+
+
+def add_header_attributes(path: str | os.PathLike, attributes: dict) -> Path:
+    """Rewrite an EXR with extra header attributes (e.g. ``worldToCamera``) in every part.
+
+    Pixels, part names and the other attributes are kept.  The file is replaced
+    atomically: on failure the original is untouched.
+    """
+    import OpenEXR
+
+    path = Path(path)
+    read_exr(path, header_only=True)  # clear errors for missing / non-EXR files
+    with OpenEXR.File(str(path), separate_channels=True) as exr:
+        parts = []
+        for part in exr.parts:
+            header = {k: v for k, v in part.header.items() if k not in _HEADER_KEYS_MANAGED_BY_OPENEXR}
+            header["type"] = part.header.get("type", OpenEXR.scanlineimage)
+            header.update(attributes)
+            parts.append(OpenEXR.Part(header, dict(part.channels), name=part.header.get("name", "")))
+        with atomic_path(path) as temporary:
+            if len(parts) == 1 and not exr.parts[0].header.get("name"):
+                OpenEXR.File(parts[0].header, parts[0].channels).write(str(temporary))
+            else:
+                OpenEXR.File(parts).write(str(temporary))
+    return path

@@ -1,0 +1,94 @@
+"""Outer lines (depth discontinuities, silhouettes) and inner lines (normal creases).
+
+Both return an (H, W) bool mask of one-pixel lines, drawn on the nearer pixel
+of each 4-neighbour pair that crosses an edge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import neighbours as nb
+
+
+def outer_lines(
+    depth: np.ndarray,
+    foreground: np.ndarray,
+    *,
+    threshold: float = 0.02,
+    mode: str = "relative",
+) -> np.ndarray:
+    """Lines where depth jumps between 4-neighbours, and at every foreground/background boundary.
+
+    Parameters
+    ----------
+    depth : (H, W) float32, planar camera depth in scene units.
+    foreground : (H, W) bool.
+    threshold : smallest jump that draws a line; in ``relative`` mode a fraction of
+        the depth (so scaling the scene changes nothing), in ``absolute`` mode scene units.
+    mode : "relative" or "absolute".
+
+    A jump counts only when it cannot be explained by continuing the surface on
+    either side of the pair (linear extrapolation, in inverse depth for relative
+    mode, where any plane is exactly linear): a floor seen at a grazing angle
+    draws nothing across itself, however steep its depth gradient.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        values = np.where(foreground, 1.0 / depth if mode == "relative" else depth, 0).astype(np.float32)
+    pairs = {}
+    for axis in nb.AXES:
+        fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
+        both = fg_a & fg_b
+        step = nb.second(values, axis) - nb.first(values, axis)
+        unexplained = _unexplained_step(step, both, axis)
+        if mode == "relative":
+            scale = np.minimum(nb.first(values, axis), nb.second(values, axis))
+            edge = both & (unexplained > threshold * scale)
+        else:
+            edge = both & (unexplained > threshold)
+        near_a, near_b = nb.mark_nearer(edge, depth, axis)
+        pairs[axis] = (near_a | (fg_a & ~fg_b), near_b | (fg_b & ~fg_a))
+    return nb.mark_pairs(depth.shape, pairs)
+
+
+def _unexplained_step(step: np.ndarray, valid: np.ndarray, axis: int) -> np.ndarray:
+    """How far each step is from the neighbouring steps (the smaller of the two sides).
+
+    A side without a valid neighbouring pair (border, background) does not count;
+    with neither side available the step itself is used.
+    """
+    inf = np.float32(np.inf)
+    before = np.full_like(step, inf)
+    after = np.full_like(step, inf)
+    if step.shape[axis] > 1:
+        deviation = np.abs(nb.second(step, axis) - nb.first(step, axis))
+        pair_ok = nb.first(valid, axis) & nb.second(valid, axis)
+        deviation = np.where(pair_ok, deviation, inf)
+        nb.second(before, axis)[...] = deviation
+        nb.first(after, axis)[...] = deviation
+    nearest = np.minimum(before, after)
+    return np.where(np.isinf(nearest), np.abs(step), nearest)
+
+
+def inner_lines(
+    normal: np.ndarray,
+    foreground: np.ndarray,
+    *,
+    depth: np.ndarray | None = None,
+    threshold: float = 0.8,
+) -> np.ndarray:
+    """Lines where neighbouring unit normals turn: their dot product falls below ``threshold``.
+
+    Parameters
+    ----------
+    normal : (H, W, 3) float32 unit normals (any space).
+    foreground : (H, W) bool; only pairs of foreground pixels count.
+    depth : (H, W), optional: the line goes on the nearer pixel (else the first).
+    threshold : cosine in [-1, 1]; 0.8 is about 37 degrees.
+    """
+    pairs = {}
+    for axis in nb.AXES:
+        both = nb.first(foreground, axis) & nb.second(foreground, axis)
+        dot = np.einsum("...i,...i->...", nb.first(normal, axis), nb.second(normal, axis))
+        pairs[axis] = nb.mark_nearer(both & (dot < threshold), depth, axis)
+    return nb.mark_pairs(foreground.shape, pairs)

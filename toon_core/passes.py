@@ -1,0 +1,167 @@
+"""The render passes the styles are computed from.
+
+All images are row 0 at the top (OpenEXR order), float32, shape (H, W) or
+(H, W, 3).  Depth is planar camera depth (along the view axis) in scene units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .errors import PassError
+
+BACKGROUND_DEPTH = 1e9
+"""Depth at or beyond this is background (Cycles and Workbench write 1e10)."""
+
+NORMAL_SPACES = ("world", "camera")
+
+ROLES = ("depth", "normal", "albedo", "light", "alpha", "object_index")
+REQUIRED_ROLES = ("depth", "normal", "albedo")
+
+
+@dataclass(frozen=True, eq=False)
+class Passes:
+    """One frame's render passes.
+
+    Parameters
+    ----------
+    depth : (H, W) array
+        Planar camera depth in scene units.  NaN, inf, and values >= 1e9 are background.
+    normal : (H, W, 3) array
+        Surface normals, renormalised here to unit length (background stays 0).
+        World space unless ``normal_space == "camera"`` (then X right, Y up,
+        +Z towards the viewer, as Blender's and OpenGL's camera space).
+    albedo : (H, W, 3) array
+        Diffuse colour, linear.
+    light : (H, W, 3) array, optional
+        Diffuse light (direct plus indirect), linear.
+    alpha : (H, W) array, optional
+        Coverage in [0, 1]; where present, foreground is alpha >= 0.5.
+    object_index : (H, W) array, optional
+    world_to_camera : (4, 4) array, optional
+        OpenEXR's ``worldToCamera``: row vectors, camera looks down +Z.
+
+    The arrays given are never modified; they are converted to float32
+    (copied only when needed) and NaN/inf are treated as background.
+    """
+
+    depth: np.ndarray
+    normal: np.ndarray
+    albedo: np.ndarray
+    light: np.ndarray | None = None
+    alpha: np.ndarray | None = None
+    object_index: np.ndarray | None = None
+    world_to_camera: np.ndarray | None = None
+    normal_space: str = "world"
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        where = f" in {self.source}" if self.source else ""
+        depth = _as_float32("depth", self.depth, 2)
+        height, width = depth.shape
+        if height == 0 or width == 0:
+            raise PassError(f"the image{where} is empty ({width}x{height} pixels)")
+        expected = {"normal": 3, "albedo": 3, "light": 3, "alpha": 2, "object_index": 2}
+        converted = {"depth": depth}
+        for role, ndim in expected.items():
+            value = getattr(self, role)
+            if value is None:
+                continue
+            value = _as_float32(role, value, ndim)
+            if value.shape[:2] != (height, width):
+                raise PassError(
+                    f"passes{where} have different sizes: depth is {width}x{height} but "
+                    f"{role} is {value.shape[1]}x{value.shape[0]}; render them together"
+                )
+            converted[role] = value
+        if self.normal_space not in NORMAL_SPACES:
+            raise PassError(f"normal_space must be one of {NORMAL_SPACES}, got {self.normal_space!r}")
+        converted["normal"] = _unit_normals(converted["normal"])
+        if self.world_to_camera is not None:
+            matrix = np.asarray(self.world_to_camera, dtype=np.float32)
+            if matrix.shape != (4, 4) or not np.isfinite(matrix).all():
+                raise PassError(f"world_to_camera must be a finite 4x4 matrix, got shape {matrix.shape}")
+            converted["world_to_camera"] = matrix
+        for name, value in converted.items():
+            object.__setattr__(self, name, value)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(H, W) in pixels."""
+        return self.depth.shape
+
+    @property
+    def camera_known(self) -> bool:
+        """True when normals can be put in camera space (needed for headlight shading)."""
+        return self.normal_space == "camera" or self.world_to_camera is not None
+
+    @cached_property
+    def foreground(self) -> np.ndarray:
+        """(H, W) bool: pixels covered by geometry.
+
+        Where alpha exists, alpha >= 0.5; otherwise depth finite and below 1e9
+        and a non-zero normal.  NaN and inf are background either way.
+        """
+        depth_ok = np.isfinite(self.depth) & (self.depth < BACKGROUND_DEPTH)
+        if self.alpha is not None:
+            mask = (self.alpha >= 0.5) & depth_ok
+        else:
+            mask = depth_ok & np.any(self.normal != 0, axis=-1)
+        mask.setflags(write=False)
+        return mask
+
+    def camera_normals(self) -> np.ndarray:
+        """(H, W, 3) unit normals in camera space, +Z towards the viewer."""
+        if self.normal_space == "camera":
+            return self.normal
+        if self.world_to_camera is None:
+            raise PassError(
+                "normals are in world space and the camera is unknown: the EXR has no "
+                "worldToCamera attribute (render with blender_addon's pass writer, or "
+                "choose shading 'scene' or 'flat')"
+            )
+        # Row vectors: n_cam = n_world @ M[:3, :3]; OpenEXR's camera looks down +Z,
+        # so flip Z to get +Z towards the viewer.
+        rotation = self.world_to_camera[:3, :3] * np.array([1, 1, -1], dtype=np.float32)
+        return _unit_normals(self.normal @ rotation)
+
+    def crop(self, rows: slice, cols: slice) -> "Passes":
+        """The passes inside a rectangle (views, no copies)."""
+        return _cropped(self, rows, cols)
+
+
+def _cropped(passes: Passes, rows: slice, cols: slice) -> Passes:
+    """A Passes over a sub-rectangle, sharing memory and skipping re-validation."""
+    result = object.__new__(Passes)
+    for name in ("depth", "normal", "albedo", "light", "alpha", "object_index"):
+        value = getattr(passes, name)
+        object.__setattr__(result, name, None if value is None else value[rows, cols])
+    object.__setattr__(result, "world_to_camera", passes.world_to_camera)
+    object.__setattr__(result, "normal_space", passes.normal_space)
+    object.__setattr__(result, "source", passes.source)
+    if "foreground" in passes.__dict__:
+        result.__dict__["foreground"] = passes.foreground[rows, cols]
+    return result
+
+
+def _as_float32(role: str, value, ndim: int) -> np.ndarray:
+    array = np.asarray(value)
+    if ndim == 3 and array.ndim == 3 and array.shape[-1] > 3:
+        array = array[..., :3]
+    if array.ndim != ndim or (ndim == 3 and array.shape[-1] != 3):
+        wanted = "(H, W)" if ndim == 2 else "(H, W, 3)"
+        raise PassError(f"{role} must have shape {wanted}, got {array.shape}")
+    if not np.issubdtype(array.dtype, np.number):
+        raise PassError(f"{role} must be numeric, got dtype {array.dtype}")
+    return array.astype(np.float32, copy=False)
+
+
+def _unit_normals(normal: np.ndarray) -> np.ndarray:
+    """Normals scaled to unit length; zero, NaN and inf normals become 0 (background)."""
+    length = np.sqrt(np.einsum("...i,...i->...", normal, normal))
+    valid = np.isfinite(length) & (length > 1e-6)
+    scale = np.divide(1.0, length, out=np.zeros_like(length), where=valid)
+    return normal * scale[..., None]

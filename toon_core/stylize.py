@@ -1,0 +1,195 @@
+"""stylize(): passes in, an RGBA picture out, for any style.
+
+The work happens on the foreground's bounding box (plus a margin for lines);
+the rest of the picture is background.  Several styles made from the same
+passes share their intermediate results (shading, lines) through
+:func:`stylize_many`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import ParameterError
+from .intensity import display_intensity, resolve_shading, shaded_colour
+from .neighbours import widen
+from .outlines import inner_lines, outer_lines
+from .params import PenParams, SketchParams, StyleParams, ToonParams, preset
+from .passes import Passes
+from .pen import pen_ink
+from .sketch import colour_change_ink
+from .toon import toon_colour
+
+WHITE = np.float32(1.0)
+RED = np.array([1, 0, 0], np.float32)
+GREEN = np.array([0, 1, 0], np.float32)
+
+
+def stylize(passes: Passes, style: str | StyleParams = "toon", **overrides: Any) -> np.ndarray:
+    """One stylised picture.
+
+    Parameters
+    ----------
+    passes : the frame's passes.
+    style : a preset name ("toon", "debug", "sketch", "pen") or a parameters object.
+    **overrides : parameters changed from the preset, e.g. ``layers=60``.
+
+    Returns
+    -------
+    (H, W, 4) float32 RGBA, display-referred (sRGB-encoded) in [0, 1], row 0 at the top.
+    """
+    return stylize_many(passes, {"image": _params(style, overrides)})["image"]
+
+
+def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dict[str, np.ndarray]:
+    """Several pictures from the same passes: ``{name: style}`` -> ``{name: rgba}``.
+
+    Intermediate results shared by styles (shading, line masks) are computed once.
+    """
+    resolved = {name: _params(style, {}) for name, style in styles.items()}
+    height, width = passes.shape
+    margin = 1 + max((p.line_width for p in resolved.values()), default=1)
+    box = _foreground_box(passes.foreground, margin)
+    results = {}
+    shared = _SharedWork(passes.crop(*box) if box else None)
+    for name, params in resolved.items():
+        canvas = np.empty((height, width, 4), np.float32)
+        canvas[...] = (0, 0, 0, 0) if params.transparent else (1, 1, 1, 1)
+        if box is not None:
+            canvas[box] = _render_crop(shared, params)
+        results[name] = canvas
+    return results
+
+
+def _params(style: str | StyleParams, overrides: dict) -> StyleParams:
+    if isinstance(style, StyleParams):
+        return style.replace(**overrides) if overrides else style
+    if isinstance(style, str):
+        return preset(style, **overrides)
+    raise ParameterError(f"style must be a preset name or a parameters object, got {style!r}")
+
+
+def _foreground_box(foreground: np.ndarray, margin: int):
+    """(rows, cols) slices around the foreground, grown by ``margin``; None when empty."""
+    rows = np.flatnonzero(foreground.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(foreground.any(axis=0))
+    height, width = foreground.shape
+    return (
+        slice(max(rows[0] - margin, 0), min(rows[-1] + 1 + margin, height)),
+        slice(max(cols[0] - margin, 0), min(cols[-1] + 1 + margin, width)),
+    )
+
+
+class _SharedWork:
+    """Lazily computed results that several styles of one frame may share."""
+
+    def __init__(self, passes: Passes | None):
+        self.passes = passes
+        self._cache: dict[tuple, Any] = {}
+
+    def _get(self, key: tuple, compute):
+        if key not in self._cache:
+            self._cache[key] = compute()
+        return self._cache[key]
+
+    def shading(self, mode: str) -> tuple[np.ndarray, np.ndarray]:
+        """(linear shaded colour, display intensity) for a shading mode."""
+        mode = resolve_shading(self.passes, mode)
+
+        def compute():
+            colour = shaded_colour(self.passes, mode)
+            return colour, display_intensity(colour)
+
+        return self._get(("shading", mode), compute)
+
+    def outer(self, params: StyleParams) -> np.ndarray:
+        key = ("outer", params.depth_threshold, params.depth_threshold_mode, params.line_width)
+        return self._get(key, lambda: widen(outer_lines(
+            self.passes.depth,
+            self.passes.foreground,
+            threshold=params.depth_threshold,
+            mode=params.depth_threshold_mode,
+        ), params.line_width))
+
+    def inner(self, params: StyleParams) -> np.ndarray:
+        key = ("inner", params.normal_threshold, params.line_width)
+        return self._get(key, lambda: widen(inner_lines(
+            self.passes.normal,
+            self.passes.foreground,
+            depth=self.passes.depth,
+            threshold=params.normal_threshold,
+        ), params.line_width))
+
+    def toon_rgb(self, params: ToonParams) -> np.ndarray:
+        """(h, w, 3) toon colour with its lines, over a white background."""
+        key = ("toon", params.shading, params.layers, params.colour_mode, params.outer_lines,
+               params.inner_lines, params.inner_line_darkness, params.debug,
+               params.depth_threshold, params.depth_threshold_mode, params.normal_threshold,
+               params.line_width)
+
+        def compute():
+            shaded, intensity = self.shading(params.shading)
+            rgb = toon_colour(shaded, intensity, self.passes.albedo,
+                              layers=params.layers, colour_mode=params.colour_mode)
+            rgb[~self.passes.foreground] = WHITE
+            if params.inner_lines:
+                inner = self.inner(params)
+                if params.debug:
+                    rgb[inner] = GREEN
+                else:
+                    rgb[inner] *= np.float32(params.inner_line_darkness)
+            if params.outer_lines:
+                rgb[self.outer(params)] = RED if params.debug else 0.0
+            return rgb
+
+        return self._get(key, compute)
+
+
+def _render_crop(shared: _SharedWork, params: StyleParams) -> np.ndarray:
+    """The style on the cropped passes: (h, w, 4)."""
+    passes = shared.passes
+    foreground = passes.foreground
+    height, width = passes.shape
+    out = np.empty((height, width, 4), np.float32)
+    if isinstance(params, SketchParams):
+        toon = shared.toon_rgb(params)
+        ink = widen(colour_change_ink(toon, threshold=params.threshold), params.line_width)
+        drawn = ink
+        out[..., :3] = np.where(ink[..., None], np.float32(0), WHITE)
+    elif isinstance(params, ToonParams):
+        out[..., :3] = shared.toon_rgb(params)
+        drawn = foreground | _lines(shared, params)
+    elif isinstance(params, PenParams):
+        _, intensity = shared.shading(params.shading)
+        ink = widen(pen_ink(
+            intensity,
+            foreground,
+            layers=params.layers,
+            white_threshold=params.white_threshold,
+            break_threshold=params.break_threshold,
+            curve=params.curve,
+        ), params.line_width)
+        ink = ink | _lines(shared, params)
+        drawn = ink
+        out[..., :3] = np.where(ink[..., None], np.float32(0), WHITE)
+    else:  # pragma: no cover - every StyleParams subclass is handled above
+        raise ParameterError(f"no renderer for {type(params).__name__}")
+    if params.transparent:
+        out[..., 3] = drawn
+        out[~drawn, :3] = 0.0
+    else:
+        out[..., 3] = 1.0
+    return out
+
+
+def _lines(shared: _SharedWork, params: StyleParams) -> np.ndarray:
+    mask = np.zeros(shared.passes.shape, bool)
+    if params.outer_lines:
+        mask |= shared.outer(params)
+    if params.inner_lines:
+        mask |= shared.inner(params)
+    return mask
