@@ -1,0 +1,55 @@
+"""Properties ▸ Render ▸ Toon."""
+
+from __future__ import annotations
+
+import bpy
+import toon_core
+
+from . import pipeline
+from .properties import params_group
+
+
+class TOON_PT_render(bpy.types.Panel):
+    bl_label = "Toon"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        settings = context.scene.toon
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+
+        layout.prop(settings, "style")
+        group = params_group(settings)
+        column = layout.column(align=True)
+        for spec in toon_core.parameter_specs(type(toon_core.PRESETS[settings.style])):
+            column.prop(group, spec.name)
+
+        layout.separator()
+        layout.operator("toon.setup_passes", icon="RENDERLAYERS")
+        row = layout.row(align=True)
+        row.operator("toon.render_stylized", icon="RENDER_STILL")
+        restylize = row.row(align=True)
+        restylize.enabled = pipeline.last_passes(context.scene) is not None
+        restylize.operator("toon.restylize", icon="FILE_REFRESH")
+        layout.prop(settings, "save_result")
+        layout.prop(settings, "stylize_animation")
+
+
+classes = (TOON_PT_render,)
+
+
+def register():
+    for cls in classes:
+        if cls.is_registered:
+            bpy.utils.unregister_class(cls)
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(classes):
+        if cls.is_registered:
+            bpy.utils.unregister_class(cls)

@@ -1,0 +1,152 @@
+"""The steps the operators, the update callbacks and the handlers share.
+
+Render -> passes EXR -> ``toon_core.stylize`` -> the "Toon Result" image or a PNG.
+Nothing is kept in module globals: the last render's passes are a multilayer
+EXR in this Blender session's temporary folder (``bpy.app.tempdir``, deleted
+when Blender quits), and its path is stored on the scene (``scene.toon.last_passes``).
+Restylize reads that file again with ``toon_core.read_passes``; a saved .blend
+reopened in a new session points to a file that is gone, so Restylize asks
+for a render instead of showing a stale one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+import bpy
+import numpy as np
+import toon_core
+
+from . import render_passes
+
+RESULT_IMAGE = "Toon Result"
+STYLIZED_SUFFIX = "_toon"
+
+
+class NoRenderError(toon_core.ToonError):
+    """Restylize was asked for before any Render Stylized in this session."""
+
+
+def _session_file(scene, kind: str) -> Path:
+    """A file in this session's temporary folder, one per scene and kind."""
+    folder = Path(bpy.app.tempdir or tempfile.gettempdir())
+    key = hashlib.sha1(scene.name.encode()).hexdigest()[:12]
+    return folder / f"toon_{kind}_{key}.exr"
+
+
+def last_passes(scene) -> Path | None:
+    """The passes EXR of the scene's last Render Stylized, or None if there is none (any more)."""
+    path = scene.toon.last_passes
+    return Path(path) if path and os.path.isfile(path) else None
+
+
+def render_passes_of(scene, view_layer) -> Path:
+    """Render the current frame's passes and keep them as the scene's last render.
+
+    The render goes to a scratch file first; ``scene.toon.last_passes`` changes
+    only once a complete file exists.  The user's render settings are restored
+    by ``render_passes`` (also on failure).
+    """
+    render_passes.check_scene(scene)
+    scratch = _session_file(scene, "rendering")
+    render_passes.render_frame_passes(scene, scratch, view_layer=view_layer)
+    final = _session_file(scene, "passes")
+    os.replace(scratch, final)
+    scene.toon.last_passes = str(final)
+    return final
+
+
+def stylize_file(path, params: toon_core.StyleParams) -> np.ndarray:
+    """(H, W, 4) display-referred RGBA of the passes in ``path``, row 0 at the top."""
+    return toon_core.stylize(toon_core.read_passes(path), params)
+
+
+def stylize_last(scene, params: toon_core.StyleParams) -> np.ndarray:
+    path = last_passes(scene)
+    if path is None:
+        raise NoRenderError(
+            "Restylize needs a render to work from: click Render Stylized first "
+            "(after that, Restylize reuses its passes without rendering again)"
+        )
+    return stylize_file(path, params)
+
+
+def show_result(rgba: np.ndarray):
+    """Put ``rgba`` into the image "Toon Result" (created or resized as needed) and return it.
+
+    An 8-bit image in the sRGB colour space, so the display-referred values of
+    the core show unchanged; bpy pixels run bottom-up, hence the row flip.
+    """
+    height, width = rgba.shape[:2]
+    image = bpy.data.images.get(RESULT_IMAGE)
+    if image is not None and (image.is_float or image.source != "GENERATED"):
+        bpy.data.images.remove(image)
+        image = None
+    if image is None:
+        image = bpy.data.images.new(RESULT_IMAGE, width, height, alpha=True, float_buffer=False)
+    elif tuple(image.size) != (width, height):
+        image.scale(width, height)
+    image.colorspace_settings.name = "sRGB"
+    image.alpha_mode = "STRAIGHT"
+    image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1], dtype=np.float32).ravel())
+    image.update()
+    _show_in_image_editors(image)
+    return image
+
+
+def _show_in_image_editors(image) -> None:
+    """Image Editors that show nothing (or this image) show the result; redraw them."""
+    window_manager = bpy.context.window_manager
+    for window in getattr(window_manager, "windows", ()):
+        for area in window.screen.areas:
+            if area.type != "IMAGE_EDITOR":
+                continue
+            space = area.spaces.active
+            if space.image is None:
+                space.image = image
+            if space.image == image:
+                area.tag_redraw()
+
+
+def stylized_frame_path(scene, frame: int) -> Path:
+    """Where a stylised frame goes: beside the frame Blender writes, ``<name>_toon.png``.
+
+    ``//out/shot_####`` -> ``out/shot_0007_toon.png`` for frame 7; for movie
+    output, ``<folder>/<name>_toon_0007.png`` in the movie's folder.
+    """
+    written = Path(bpy.path.abspath(scene.render.frame_path(frame=frame)))
+    if scene.render.is_movie_format:
+        return written.with_name(f"{written.stem}{STYLIZED_SUFFIX}_{frame:04d}.png")
+    return written.with_name(f"{written.stem}{STYLIZED_SUFFIX}.png")
+
+
+def save_result(scene, rgba: np.ndarray) -> Path:
+    """Write the stylised current frame beside the render output."""
+    return toon_core.write_image(stylized_frame_path(scene, scene.frame_current), rgba)
+
+
+def stylize_written_frame(scene, params: toon_core.StyleParams) -> Path:
+    """During an animation render: stylise the frame just written, save it beside the output."""
+    scratch = render_passes.save_render_result_passes(scene, _session_file(scene, "frame"))
+    try:
+        rgba = stylize_file(scratch, params)
+    finally:
+        scratch.unlink(missing_ok=True)
+    return toon_core.write_image(stylized_frame_path(scene, scene.frame_current), rgba)
+
+
+def restylize_quietly(scene, params_of) -> None:
+    """Restylise the last render if there is one; for property update callbacks.
+
+    Update callbacks cannot report to the user, so a core error is printed and
+    the image keeps its previous state; the Restylize button reports it.
+    """
+    if last_passes(scene) is None:
+        return
+    try:
+        show_result(stylize_last(scene, params_of()))
+    except toon_core.ToonError as error:
+        print(f"Toon Render: could not restylise: {error}")
