@@ -1,0 +1,108 @@
+"""Analytic test scenes: passes ray-cast in NumPy, for trying styles without Blender.
+
+``still_life(width, height)`` gives a floor, two spheres and a box lit by a sun,
+seen by a camera at the origin looking down -Z (Blender's camera convention),
+with every pass the styles use and the camera in ``world_to_camera``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .passes import Passes
+
+BACKGROUND = np.float32(1e10)
+
+
+def camera_rays(width: int, height: int, *, fov_degrees: float = 50.0) -> np.ndarray:
+    """(H, W, 3) unit ray directions through pixel centres; row 0 is the top."""
+    focal = (width / 2) / np.tan(np.radians(fov_degrees) / 2)
+    x = (np.arange(width, dtype=np.float32) + 0.5 - width / 2) / focal
+    y = (height / 2 - (np.arange(height, dtype=np.float32) + 0.5)) / focal
+    rays = np.empty((height, width, 3), np.float32)
+    rays[..., 0] = x[None, :]
+    rays[..., 1] = y[:, None]
+    rays[..., 2] = -1.0
+    return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+
+
+def _sphere(rays, centre, radius):
+    """Ray distance to a sphere (inf where missed) and the hit normals."""
+    centre = np.asarray(centre, np.float32)
+    b = rays @ centre
+    disc = b * b - (centre @ centre - radius * radius)
+    t = np.where(disc >= 0, b - np.sqrt(np.maximum(disc, 0)), np.inf).astype(np.float32)
+    t = np.where(t > 0, t, np.inf)
+    normal = (rays * t[..., None] - centre) / radius
+    return t, normal
+
+
+def _box(rays, centre, half_size, angle_degrees):
+    """Ray distance to a box rotated about Y, and the hit normals."""
+    angle = np.radians(angle_degrees)
+    rotation = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]], np.float32)
+    origin = -np.asarray(centre, np.float32) @ rotation  # camera origin in box space
+    direction = rays @ rotation
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / direction
+        t1 = (-np.asarray(half_size) - origin) * inverse
+        t2 = (np.asarray(half_size) - origin) * inverse
+    near = np.minimum(t1, t2)
+    far = np.maximum(t1, t2)
+    t_near = near.max(axis=-1)
+    t_far = far.min(axis=-1)
+    hit = (t_near <= t_far) & (t_far > 0)
+    t = np.where(hit, t_near, np.inf).astype(np.float32)
+    axis = near.argmax(axis=-1)
+    local = np.zeros_like(direction)
+    np.put_along_axis(local, axis[..., None], -np.sign(np.take_along_axis(direction, axis[..., None], -1)), -1)
+    return t, local @ rotation.T
+
+
+def _floor(rays, height, extent):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(rays[..., 1] < 0, height / rays[..., 1], np.inf).astype(np.float32)
+    point = rays * t[..., None]
+    inside = (np.abs(point[..., 0]) < extent) & (point[..., 2] > -extent * 2.5)
+    t = np.where(inside, t, np.inf)
+    normal = np.zeros_like(rays)
+    normal[..., 1] = 1.0
+    return t, normal
+
+
+def still_life(width: int = 320, height: int = 240) -> Passes:
+    """A floor, two spheres and a box under a sun; about 60% of the picture is foreground."""
+    rays = camera_rays(width, height)
+    objects = [
+        (_floor(rays, -1.0, 3.2), (0.55, 0.55, 0.5)),
+        (_sphere(rays, (-0.9, -0.2, -4.5), 0.8), (0.8, 0.2, 0.15)),
+        (_sphere(rays, (0.2, 0.1, -6.5), 1.1), (0.2, 0.45, 0.8)),
+        (_box(rays, (1.3, -0.45, -4.0), (0.5, 0.55, 0.5), 35.0), (0.9, 0.75, 0.2)),
+    ]
+    distance = np.full((height, width), np.inf, np.float32)
+    normal = np.zeros((height, width, 3), np.float32)
+    albedo = np.zeros((height, width, 3), np.float32)
+    index = np.zeros((height, width), np.float32)
+    for number, ((t, n), colour) in enumerate(objects, start=1):
+        nearer = t < distance
+        distance = np.where(nearer, t, distance)
+        normal[nearer] = n[nearer]
+        albedo[nearer] = colour
+        index[nearer] = number
+    hit = np.isfinite(distance)
+    depth = np.where(hit, distance * -rays[..., 2], BACKGROUND).astype(np.float32)
+    sun = np.array([0.4, 0.8, 0.45], np.float32)
+    sun /= np.linalg.norm(sun)
+    direct = np.maximum(normal @ sun, 0)[..., None] * np.float32(1.0)
+    light = np.where(hit[..., None], direct + np.float32(0.08), 0).astype(np.float32) * np.ones(3, np.float32)
+    world_to_camera = np.diag([1, 1, -1, 1]).astype(np.float32)  # camera at the origin, looking down -Z
+    return Passes(
+        depth=depth,
+        normal=normal,
+        albedo=albedo,
+        light=light,
+        alpha=hit.astype(np.float32),
+        object_index=index,
+        world_to_camera=world_to_camera,
+        source="synthetic still life",
+    )
