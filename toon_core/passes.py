@@ -164,4 +164,4 @@ def _unit_normals(normal: np.ndarray) -> np.ndarray:
     length = np.sqrt(np.einsum("...i,...i->...", normal, normal))
     valid = np.isfinite(length) & (length > 1e-6)
     scale = np.divide(1.0, length, out=np.zeros_like(length), where=valid)
-    return normal * scale[..., None]
+    return np.where(valid[..., None], normal * scale[..., None], np.float32(0))

@@ -1,0 +1,10 @@
+"""Fixtures shared by every tier.  Helpers for building passes live in synthetic_passes.py."""
+
+import pytest
+
+
+@pytest.fixture
+def synthetic_still_life():
+    from toon_core.synthetic import still_life
+
+    return still_life(160, 120)
