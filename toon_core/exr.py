@@ -77,12 +77,19 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False) -> ExrConten
                 if size is None:
                     (x0, y0), (x1, y1) = part.header["dataWindow"]
                     size = (int(x1 - x0 + 1), int(y1 - y0 + 1))
-                if not header_only:
-                    for name, channel in part.channels.items():
-                        channels[name] = channel.pixels
-                else:
-                    for channel in part.header.get("channels", []):
-                        channels[channel.name] = None
+                if header_only:
+                    channels.update(dict.fromkeys(c.name for c in part.header.get("channels", [])))
+                    continue
+                for name, channel in part.channels.items():
+                    channels[name] = channel.pixels
+        if not header_only:
+            declared = read_exr(path, header_only=True).channels
+            if set(declared) != set(channels):
+                lost = ", ".join(sorted(set(declared) - set(channels))[:6])
+                raise PassError(
+                    f"{path}: the file is truncated or damaged (no pixel data for {lost}); "
+                    "render or copy it again"
+                )
     except RuntimeError as error:
         raise PassError(
             f"{path}: cannot read it as OpenEXR (truncated or damaged file?): {error}"
