@@ -9,9 +9,10 @@ disabled.
 
 
 def register():
-    from . import handlers, operators, panel, properties
+    from . import handlers, operators, panel, pipeline, properties
 
     # Enabling twice is harmless: each module clears what it added before adding it again.
+    pipeline.register()
     properties.register()
     operators.register()
     panel.register()
@@ -19,9 +20,10 @@ def register():
 
 
 def unregister():
-    from . import handlers, operators, panel, properties
+    from . import handlers, operators, panel, pipeline, properties
 
     handlers.unregister()
     panel.unregister()
     operators.unregister()
     properties.unregister()
+    pipeline.unregister()

@@ -4,9 +4,15 @@ Render -> passes EXR -> ``toon_core.stylize`` -> the "Toon Result" image or a PN
 Nothing is kept in module globals: the last render's passes are a multilayer
 EXR in this Blender session's temporary folder (``bpy.app.tempdir``, deleted
 when Blender quits), and its path is stored on the scene (``scene.toon.last_passes``).
-Restylize reads that file again with ``toon_core.read_passes``; a saved .blend
-reopened in a new session points to a file that is gone, so Restylize asks
-for a render instead of showing a stale one.
+A saved .blend reopened in a new session points to a file that is gone, so
+Restylize asks for a render instead of showing a stale one.
+
+Decoding a 1080p passes EXR takes about as long as stylising it, so the decoded
+``toon_core.Passes`` of the last file read are kept in a :class:`PassesCache`.
+The cache belongs to the WindowManager type (an attribute set by
+:func:`register`, deleted by :func:`unregister`): it lives as long as the
+extension is enabled, is never written to a .blend, and is keyed by the file's
+path, size and modification time, so a new render is always read afresh.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from . import render_passes
 
 RESULT_IMAGE = "Toon Result"
 STYLIZED_SUFFIX = "_toon"
+CACHE_ATTRIBUTE = "toon_passes_cache"
 
 
 class NoRenderError(toon_core.ToonError):
@@ -59,9 +66,32 @@ def render_passes_of(scene, view_layer) -> Path:
     return final
 
 
+class PassesCache:
+    """The decoded passes of the last EXR read (one file: a frame is ~100 MB at 1080p)."""
+
+    def __init__(self) -> None:
+        self._key = None
+        self._passes = None
+
+    def read(self, path) -> toon_core.Passes:
+        stat = os.stat(path)
+        key = (os.fspath(path), stat.st_mtime_ns, stat.st_size)
+        if key != self._key:
+            self._key, self._passes = None, None  # never keep stale passes after a failed read
+            self._passes = toon_core.read_passes(path)
+            self._key = key
+        return self._passes
+
+
+def read_passes(path) -> toon_core.Passes:
+    """``toon_core.read_passes`` through the extension's cache (direct when not registered)."""
+    cache = getattr(bpy.types.WindowManager, CACHE_ATTRIBUTE, None)
+    return cache.read(path) if cache is not None else toon_core.read_passes(path)
+
+
 def stylize_file(path, params: toon_core.StyleParams) -> np.ndarray:
     """(H, W, 4) display-referred RGBA of the passes in ``path``, row 0 at the top."""
-    return toon_core.stylize(toon_core.read_passes(path), params)
+    return toon_core.stylize(read_passes(path), params)
 
 
 def stylize_last(scene, params: toon_core.StyleParams) -> np.ndarray:
@@ -88,9 +118,11 @@ def show_result(rgba: np.ndarray):
     if image is None:
         image = bpy.data.images.new(RESULT_IMAGE, width, height, alpha=True, float_buffer=False)
     elif tuple(image.size) != (width, height):
-        image.scale(width, height)
-    image.colorspace_settings.name = "sRGB"
-    image.alpha_mode = "STRAIGHT"
+        # Regenerates the buffer at the new size (scale() would be undone by the next regeneration).
+        image.generated_width, image.generated_height = width, height
+    # Changing the colour space regenerates a generated image: only when needed, before the pixels.
+    if image.colorspace_settings.name != "sRGB":
+        image.colorspace_settings.name = "sRGB"
     image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1], dtype=np.float32).ravel())
     image.update()
     _show_in_image_editors(image)
@@ -124,18 +156,20 @@ def stylized_frame_path(scene, frame: int) -> Path:
 
 
 def save_result(scene, rgba: np.ndarray) -> Path:
-    """Write the stylised current frame beside the render output."""
-    return toon_core.write_image(stylized_frame_path(scene, scene.frame_current), rgba)
+    """Write the stylised current frame beside the render output (folders created as Blender does)."""
+    path = stylized_frame_path(scene, scene.frame_current)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return toon_core.write_image(path, rgba)
 
 
 def stylize_written_frame(scene, params: toon_core.StyleParams) -> Path:
     """During an animation render: stylise the frame just written, save it beside the output."""
     scratch = render_passes.save_render_result_passes(scene, _session_file(scene, "frame"))
     try:
-        rgba = stylize_file(scratch, params)
+        rgba = toon_core.stylize(toon_core.read_passes(scratch), params)  # once: no caching
     finally:
         scratch.unlink(missing_ok=True)
-    return toon_core.write_image(stylized_frame_path(scene, scene.frame_current), rgba)
+    return save_result(scene, rgba)
 
 
 def restylize_quietly(scene, params_of) -> None:
@@ -150,3 +184,12 @@ def restylize_quietly(scene, params_of) -> None:
         show_result(stylize_last(scene, params_of()))
     except toon_core.ToonError as error:
         print(f"Toon Render: could not restylise: {error}")
+
+
+def register():
+    setattr(bpy.types.WindowManager, CACHE_ATTRIBUTE, PassesCache())
+
+
+def unregister():
+    if CACHE_ATTRIBUTE in vars(bpy.types.WindowManager):
+        delattr(bpy.types.WindowManager, CACHE_ATTRIBUTE)
