@@ -1,0 +1,177 @@
+"""scripts/build_extension.py: the zips build, validate with Blender's own tool,
+install with Blender's ``install-file`` code and then enable and work.
+
+The install check runs in a fresh interpreter that sees bpy and NumPy but
+neither toon_core nor OpenEXR (``python -S`` over a copy of site-packages
+without them), so it passes only if the wheels bundled in the zip work.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import textwrap
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+pytestmark = pytest.mark.blender
+
+ROOT = Path(__file__).resolve().parents[2]
+BUILD = ROOT / "scripts" / "build_extension.py"
+PLATFORMS = ("linux-x64", "windows-x64", "windows-arm64", "macos-arm64", "macos-x64")
+WHEEL_PLATFORM = {  # Blender platform -> what the OpenEXR wheel file name ends with
+    "linux-x64": "manylinux_2_28_x86_64.whl",
+    "windows-x64": "win_amd64.whl",
+    "windows-arm64": "win_arm64.whl",
+    "macos-arm64": "macosx_11_0_arm64.whl",
+    "macos-x64": "macosx_10_15_x86_64.whl",
+}
+NOT_BUNDLED = ("toon_core", "openexr", "imath", "__editable__")
+
+
+SCRIPTS = Path(bpy.utils.system_resource("SCRIPTS"))  # <site-packages>/bpy/<version>/scripts
+
+
+def blender_ext() -> Path:
+    path = SCRIPTS / "addons_core" / "bl_pkg" / "cli" / "blender_ext.py"
+    assert path.is_file(), "bpy wheel without blender_ext.py"
+    return path
+
+
+@pytest.fixture(scope="module")
+def zips(tmp_path_factory) -> dict[str, Path]:
+    """Build every platform's zip once, with this Blender's extension tool."""
+    dist = tmp_path_factory.mktemp("dist")
+    result = subprocess.run(
+        [sys.executable, BUILD, "--dist", dist, "--blender-ext", blender_ext()],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    manifest = tomllib.loads((ROOT / "blender_addon" / "blender_manifest.toml").read_text())
+    prefix = f"{manifest['id']}-{manifest['version']}"
+    return {p: dist / f"{prefix}-{p.replace('-', '_')}.zip" for p in PLATFORMS}
+
+
+def test_one_zip_per_platform_with_its_wheels(zips):
+    addon_sources = {p.name for p in (ROOT / "blender_addon").glob("*.py")}
+    for blender_platform, package in zips.items():
+        assert package.is_file(), package
+        with zipfile.ZipFile(package) as archive:
+            names = archive.namelist()
+            manifest = tomllib.loads(archive.read("blender_manifest.toml").decode())
+        wheels = sorted(n for n in names if n.endswith(".whl"))
+        suffix = WHEEL_PLATFORM[blender_platform]
+        assert wheels == sorted([
+            "wheels/toon_core-0.1.0-py3-none-any.whl",
+            *(n for n in wheels if n.startswith("wheels/openexr-")),
+        ])
+        openexr = sorted(n for n in wheels if n.startswith("wheels/openexr-"))
+        # One OpenEXR per Python the supported Blenders use: 3.11 (4.2-5.0), 3.13 (5.1+).
+        assert [n.split("-")[2] for n in openexr] == ["cp311", "cp313"], openexr
+        assert all(n.endswith(suffix) for n in openexr), (blender_platform, openexr)
+        assert not any("numpy" in n.lower() for n in names)  # Blender ships NumPy
+        assert addon_sources <= set(names)
+        assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
+        assert manifest["blender_version_min"] == "4.2.0"
+        # Blender's split build records this zip's own platform and wheels here.
+        generated = manifest["build"]["generated"]
+        assert generated["platforms"] == [blender_platform]
+        assert sorted(generated["wheels"]) == sorted(f"./{w}" for w in wheels)
+        assert len(manifest["tagline"]) <= 64 and not manifest["tagline"].endswith(".")
+
+
+def test_every_zip_passes_blender_validate(zips):
+    for package in zips.values():
+        result = subprocess.run([sys.executable, blender_ext(), "validate", package],
+                                capture_output=True, text=True)
+        assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_the_source_folder_validates_too():
+    """blender_addon/ itself is a valid extension (how the tests link it)."""
+    result = subprocess.run([sys.executable, blender_ext(), "validate", ROOT / "blender_addon"],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+INSTALL_AND_USE = textwrap.dedent("""
+    import json, sys
+    sys.path.append(sys.argv[1])  # bpy and NumPy only: no toon_core, no OpenEXR
+    zip_path, out = sys.argv[2], sys.argv[3]
+    report = {}
+    for name in ("toon_core", "OpenEXR"):
+        try:
+            __import__(name)
+            report[name + "_before"] = "importable"
+        except ImportError:
+            report[name + "_before"] = "missing"
+
+    import bpy
+    from bl_pkg import bl_extension_cli  # what `blender --command extension install-file` runs
+    report["installed"] = bl_extension_cli.subcmd_pkg.install_file(
+        filepath=zip_path, repo_id="user_default", enable_on_install=True, no_prefs=True)
+    report["enabled"] = "bl_ext.user_default.toon_render" in bpy.context.preferences.addons
+
+    import OpenEXR, toon_core
+    report["toon_core"], report["OpenEXR"] = toon_core.__file__, OpenEXR.__file__
+
+    scene = bpy.context.scene
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+    bpy.ops.mesh.primitive_cube_add()
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    camera.location, camera.rotation_euler = (4, -4, 3), (1.1, 0, 0.785)
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    scene.render.engine = "CYCLES"
+    scene.cycles.samples = 4
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 64, 48, 100
+    report["setup"] = sorted(bpy.ops.toon.setup_passes())
+    report["render"] = sorted(bpy.ops.toon.render_stylized())
+    image = bpy.data.images["Toon Result"]
+    report["size"] = list(image.size)
+    report["distinct"] = len(set(round(v, 3) for v in image.pixels[:]))
+    with open(out, "w") as handle:
+        json.dump(report, handle)
+""")
+
+
+@pytest.mark.skipif(
+    not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")),
+    reason="installs the linux-x64 zip",
+)
+def test_installed_zip_enables_and_works_with_its_bundled_wheels(zips, tmp_path):
+    site_packages = SCRIPTS.resolve().parents[2]
+    assert (site_packages / "bpy").is_dir()
+    bare = tmp_path / "site"  # site-packages minus what the zip must bring
+    bare.mkdir()
+    for entry in site_packages.iterdir():
+        if not entry.name.lower().startswith(NOT_BUNDLED) and entry.suffix != ".pth":
+            (bare / entry.name).symlink_to(entry)
+    user = tmp_path / "user"
+    user.mkdir()
+    out = tmp_path / "report.json"
+    result = subprocess.run(
+        [sys.executable, "-S", "-c", INSTALL_AND_USE, bare, zips["linux-x64"], out],
+        capture_output=True, text=True, timeout=180, cwd=tmp_path,
+        env={**os.environ, "BLENDER_USER_RESOURCES": str(user), "PYTHONPATH": ""},
+    )
+    assert result.returncode == 0 and out.exists(), result.stdout + result.stderr
+    report = json.loads(out.read_text())
+    assert report["toon_core_before"] == report["OpenEXR_before"] == "missing"
+    assert report["installed"] and report["enabled"]
+    local = user / "extensions" / ".local"
+    assert Path(report["toon_core"]).is_relative_to(local), report["toon_core"]
+    assert Path(report["OpenEXR"]).is_relative_to(local), report["OpenEXR"]
+    assert (user / "extensions" / "user_default" / "toon_render" / "blender_manifest.toml").is_file()
+    assert report["setup"] == report["render"] == ["FINISHED"]
+    assert report["size"] == [64, 48]
+    assert report["distinct"] > 3
