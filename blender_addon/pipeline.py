@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -57,7 +58,6 @@ def render_passes_of(scene, view_layer) -> Path:
     only once a complete file exists.  The user's render settings are restored
     by ``render_passes`` (also on failure).
     """
-    render_passes.check_scene(scene)
     scratch = _session_file(scene, "rendering")
     render_passes.render_frame_passes(scene, scratch, view_layer=view_layer)
     final = _session_file(scene, "passes")
@@ -150,9 +150,11 @@ def stylized_frame_path(scene, frame: int) -> Path:
     output, ``<folder>/<name>_toon_0007.png`` in the movie's folder.
     """
     written = Path(bpy.path.abspath(scene.render.frame_path(frame=frame)))
+    # Drop a file extension (".png", ".exr"), not the end of a dotted name ("shot.v2_0007").
+    stem = written.stem if re.fullmatch(r"\.[A-Za-z]{2,4}", written.suffix) else written.name
     if scene.render.is_movie_format:
-        return written.with_name(f"{written.stem}{STYLIZED_SUFFIX}_{frame:04d}.png")
-    return written.with_name(f"{written.stem}{STYLIZED_SUFFIX}.png")
+        return written.with_name(f"{stem}{STYLIZED_SUFFIX}_{frame:04d}.png")
+    return written.with_name(f"{stem}{STYLIZED_SUFFIX}.png")
 
 
 def save_result(scene, rgba: np.ndarray) -> Path:

@@ -282,6 +282,8 @@ def test_properties_have_the_fields_of_the_core_dataclasses(extension):
     settings = scene.toon
     style_items = settings.bl_rna.properties["style"].enum_items.keys()
     assert list(style_items) == list(toon_core.PRESETS)
+    # Every style class is reachable through some preset, so each has its properties.
+    assert {type(p) for p in toon_core.PRESETS.values()} == set(toon_core.params.STYLE_CLASSES.values())
     for name, preset in toon_core.PRESETS.items():
         group = getattr(settings, f"params_{name}")
         rna = group.bl_rna.properties
@@ -509,6 +511,22 @@ def test_animation_render_writes_one_stylized_frame_per_frame(extension, tmp_pat
     render_passes.render_frame_passes(scene, passes, frame=2)
     expected = toon_core.stylize(toon_core.read_passes(passes), properties.style_params(scene.toon))
     assert np.abs(frames[1] - expected).max() <= 1 / 255 + 1e-6
+
+
+def test_stylized_frames_are_named_after_blenders_frame_paths(extension, tmp_path):
+    pipeline = importlib.import_module(f"{MODULE}.pipeline")
+    scene = tiny_scene()
+    render = scene.render
+    render.image_settings.file_format = "PNG"
+    cases = [
+        ("shot_####", True, "shot_0007_toon.png"),
+        ("shot_##_final", True, "shot_07_final_toon.png"),
+        ("shot", True, "shot0007_toon.png"),
+        ("shot.v2_####", False, "shot.v2_0007_toon.png"),
+    ]
+    for name, extension_on, expected in cases:
+        render.filepath, render.use_file_extension = str(tmp_path / name), extension_on
+        assert pipeline.stylized_frame_path(scene, 7) == tmp_path / expected, name
 
 
 def test_animation_render_without_the_toggle_writes_only_the_normal_frames(extension, tmp_path):
