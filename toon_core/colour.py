@@ -15,12 +15,34 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
     return rgb @ LUMINANCE_WEIGHTS
 
 
-def srgb_encode(linear: np.ndarray) -> np.ndarray:
-    """Linear [0, 1] -> sRGB-encoded [0, 1]; values are clipped to [0, 1] first, NaN becomes 0."""
-    x = np.clip(np.nan_to_num(linear, nan=0.0), 0.0, 1.0).astype(np.float32, copy=False)
+def _clip_unit(x: np.ndarray) -> np.ndarray:
+    """A float32 copy clipped to [0, 1], with NaN as 0 (fmax/fmin skip NaN)."""
+    out = np.fmax(np.asarray(x, dtype=np.float32), np.float32(0))
+    if out.ndim == 0:
+        return np.asarray(np.fmin(out, np.float32(1)))
+    return np.fmin(out, np.float32(1), out=out)
+
+
+def srgb_encode_exact(linear: np.ndarray) -> np.ndarray:
+    """Linear [0, 1] -> sRGB-encoded [0, 1] by the formula; clipped to [0, 1], NaN becomes 0."""
+    x = _clip_unit(linear)
     low = x * np.float32(12.92)
     high = np.float32(1.055) * np.power(x, np.float32(1 / 2.4)) - np.float32(0.055)
     return np.where(x <= np.float32(0.0031308), low, high)
+
+
+_ENCODE_STEPS = 65535
+_ENCODE_TABLE = srgb_encode_exact(np.linspace(0, 1, _ENCODE_STEPS + 1, dtype=np.float64)).astype(np.float32)
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """Linear [0, 1] -> sRGB-encoded [0, 1]; clipped to [0, 1] first, NaN becomes 0.
+
+    A 65,536-entry table (nearest entry): within 1e-4 of the formula, under a
+    thirtieth of an 8-bit step, and several times faster than ``np.power``.
+    """
+    index = _clip_unit(linear) * np.float32(_ENCODE_STEPS) + np.float32(0.5)
+    return _ENCODE_TABLE[index.astype(np.uint16)]
 
 
 def srgb_decode(encoded: np.ndarray) -> np.ndarray:

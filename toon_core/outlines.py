@@ -33,8 +33,10 @@ def outer_lines(
     mode, where any plane is exactly linear): a floor seen at a grazing angle
     draws nothing across itself, however steep its depth gradient.
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        values = np.where(foreground, 1.0 / depth if mode == "relative" else depth, 0).astype(np.float32)
+    if mode == "relative":
+        values = np.divide(np.float32(1), depth, out=np.zeros_like(depth), where=foreground)
+    else:
+        values = np.where(foreground, depth, np.float32(0))
     pairs = {}
     for axis in nb.AXES:
         fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
@@ -42,32 +44,32 @@ def outer_lines(
         step = nb.second(values, axis) - nb.first(values, axis)
         unexplained = _unexplained_step(step, both, axis)
         if mode == "relative":
-            scale = np.minimum(nb.first(values, axis), nb.second(values, axis))
-            edge = both & (unexplained > threshold * scale)
+            limit = np.minimum(nb.first(values, axis), nb.second(values, axis))
+            limit *= np.float32(threshold)
         else:
-            edge = both & (unexplained > threshold)
+            limit = np.float32(threshold)
+        edge = np.greater(unexplained, limit, out=np.zeros_like(both), where=both)
         near_a, near_b = nb.mark_nearer(edge, depth, axis)
-        pairs[axis] = (near_a | (fg_a & ~fg_b), near_b | (fg_b & ~fg_a))
+        near_a |= fg_a & ~fg_b
+        near_b |= fg_b & ~fg_a
+        pairs[axis] = (near_a, near_b)
     return nb.mark_pairs(depth.shape, pairs)
 
 
 def _unexplained_step(step: np.ndarray, valid: np.ndarray, axis: int) -> np.ndarray:
-    """How far each step is from the neighbouring steps (the smaller of the two sides).
+    """The part of each step that continuing the surface cannot explain.
 
-    A side without a valid neighbouring pair (border, background) does not count;
-    with neither side available the step itself is used.
+    The smallest of: the step itself, and its difference from the step before and
+    the step after it (where those pairs are valid).  Zero on any plane.
     """
-    inf = np.float32(np.inf)
-    before = np.full_like(step, inf)
-    after = np.full_like(step, inf)
+    unexplained = np.abs(step)
     if step.shape[axis] > 1:
         deviation = np.abs(nb.second(step, axis) - nb.first(step, axis))
         pair_ok = nb.first(valid, axis) & nb.second(valid, axis)
-        deviation = np.where(pair_ok, deviation, inf)
-        nb.second(before, axis)[...] = deviation
-        nb.first(after, axis)[...] = deviation
-    nearest = np.minimum(before, after)
-    return np.where(np.isinf(nearest), np.abs(step), nearest)
+        deviation[~pair_ok] = np.inf
+        np.minimum(nb.second(unexplained, axis), deviation, out=nb.second(unexplained, axis))
+        np.minimum(nb.first(unexplained, axis), deviation, out=nb.first(unexplained, axis))
+    return unexplained
 
 
 def inner_lines(
@@ -89,6 +91,10 @@ def inner_lines(
     pairs = {}
     for axis in nb.AXES:
         both = nb.first(foreground, axis) & nb.second(foreground, axis)
-        dot = np.einsum("...i,...i->...", nb.first(normal, axis), nb.second(normal, axis))
-        pairs[axis] = nb.mark_nearer(both & (dot < threshold), depth, axis)
+        a, b = nb.first(normal, axis), nb.second(normal, axis)
+        dot = a[..., 0] * b[..., 0]
+        dot += a[..., 1] * b[..., 1]
+        dot += a[..., 2] * b[..., 2]
+        edge = np.less(dot, np.float32(threshold), out=np.zeros_like(both), where=both)
+        pairs[axis] = nb.mark_nearer(edge, depth, axis)
     return nb.mark_pairs(foreground.shape, pairs)

@@ -21,8 +21,13 @@ def colour_change_ink(rgb: np.ndarray, *, threshold: float = 0.15) -> np.ndarray
     brightness = rgb.sum(axis=-1)
     pairs = {}
     for axis in nb.AXES:
-        delta = nb.second(rgb, axis) - nb.first(rgb, axis)
-        change = np.einsum("...i,...i->...", delta, delta) > np.float32(threshold) ** 2
+        a, b = nb.first(rgb, axis), nb.second(rgb, axis)
+        distance_squared = np.zeros(a.shape[:2], np.float32)
+        for channel in range(3):
+            delta = b[..., channel] - a[..., channel]
+            delta *= delta
+            distance_squared += delta
+        change = distance_squared > np.float32(threshold) ** 2
         first_darker = nb.first(brightness, axis) <= nb.second(brightness, axis)
         pairs[axis] = (change & first_darker, change & ~first_darker)
     return nb.mark_pairs(brightness.shape, pairs)

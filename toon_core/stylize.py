@@ -13,7 +13,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import ParameterError
-from .intensity import display_intensity, resolve_shading, shaded_colour
+from .colour import luminance, srgb_encode
+from .intensity import resolve_shading, shaded_colour
 from .neighbours import widen
 from .outlines import inner_lines, outer_lines
 from .params import PenParams, SketchParams, StyleParams, ToonParams, preset
@@ -58,7 +59,7 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
         canvas = np.empty((height, width, 4), np.float32)
         canvas[...] = (0, 0, 0, 0) if params.transparent else (1, 1, 1, 1)
         if box is not None:
-            canvas[box] = _render_crop(shared, params)
+            _render_crop(shared, params, canvas[box])
         results[name] = canvas
     return results
 
@@ -96,13 +97,14 @@ class _SharedWork:
             self._cache[key] = compute()
         return self._cache[key]
 
-    def shading(self, mode: str) -> tuple[np.ndarray, np.ndarray]:
-        """(linear shaded colour, display intensity) for a shading mode."""
+    def shading(self, mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(linear shaded colour, its linear luminance, display intensity) for a shading mode."""
         mode = resolve_shading(self.passes, mode)
 
         def compute():
             colour = shaded_colour(self.passes, mode)
-            return colour, display_intensity(colour)
+            lum = luminance(colour)
+            return colour, lum, srgb_encode(lum)
 
         return self._get(("shading", mode), compute)
 
@@ -132,58 +134,51 @@ class _SharedWork:
                params.line_width)
 
         def compute():
-            shaded, intensity = self.shading(params.shading)
-            rgb = toon_colour(shaded, intensity, self.passes.albedo,
-                              layers=params.layers, colour_mode=params.colour_mode)
-            rgb[~self.passes.foreground] = WHITE
+            shaded, lum, intensity = self.shading(params.shading)
+            rgb = toon_colour(shaded, intensity, self.passes.albedo, layers=params.layers,
+                              colour_mode=params.colour_mode, shaded_luminance=lum)
+            np.copyto(rgb, WHITE, where=~self.passes.foreground[..., None])
             if params.inner_lines:
-                inner = self.inner(params)
+                inner = self.inner(params)[..., None]
                 if params.debug:
-                    rgb[inner] = GREEN
+                    np.copyto(rgb, GREEN, where=inner)
                 else:
-                    rgb[inner] *= np.float32(params.inner_line_darkness)
+                    np.multiply(rgb, np.float32(params.inner_line_darkness), out=rgb, where=inner)
             if params.outer_lines:
-                rgb[self.outer(params)] = RED if params.debug else 0.0
+                np.copyto(rgb, RED if params.debug else np.float32(0), where=self.outer(params)[..., None])
             return rgb
 
         return self._get(key, compute)
 
 
-def _render_crop(shared: _SharedWork, params: StyleParams) -> np.ndarray:
-    """The style on the cropped passes: (h, w, 4)."""
+def _render_crop(shared: _SharedWork, params: StyleParams, out: np.ndarray) -> None:
+    """Draw the style into ``out``, the (h, w, 4) view of the canvas over the cropped passes.
+
+    ``out`` arrives filled with the background (white, or clear when transparent).
+    """
     passes = shared.passes
-    foreground = passes.foreground
-    height, width = passes.shape
-    out = np.empty((height, width, 4), np.float32)
     if isinstance(params, SketchParams):
         toon = shared.toon_rgb(params)
-        ink = widen(colour_change_ink(toon, threshold=params.threshold), params.line_width)
-        drawn = ink
-        out[..., :3] = np.where(ink[..., None], np.float32(0), WHITE)
+        drawn = widen(colour_change_ink(toon, threshold=params.threshold), params.line_width)
+        colour = np.float32(0)
     elif isinstance(params, ToonParams):
-        out[..., :3] = shared.toon_rgb(params)
-        drawn = foreground | _lines(shared, params)
+        drawn = passes.foreground | _lines(shared, params)
+        colour = shared.toon_rgb(params)
     elif isinstance(params, PenParams):
-        _, intensity = shared.shading(params.shading)
-        ink = widen(pen_ink(
-            intensity,
-            foreground,
+        drawn = widen(pen_ink(
+            shared.shading(params.shading)[2],
+            passes.foreground,
             layers=params.layers,
             white_threshold=params.white_threshold,
             break_threshold=params.break_threshold,
             curve=params.curve,
-        ), params.line_width)
-        ink = ink | _lines(shared, params)
-        drawn = ink
-        out[..., :3] = np.where(ink[..., None], np.float32(0), WHITE)
+        ), params.line_width) | _lines(shared, params)
+        colour = np.float32(0)
     else:  # pragma: no cover - every StyleParams subclass is handled above
         raise ParameterError(f"no renderer for {type(params).__name__}")
+    np.copyto(out[..., :3], colour, where=drawn[..., None])
     if params.transparent:
         out[..., 3] = drawn
-        out[~drawn, :3] = 0.0
-    else:
-        out[..., 3] = 1.0
-    return out
 
 
 def _lines(shared: _SharedWork, params: StyleParams) -> np.ndarray:

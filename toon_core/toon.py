@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .colour import LUMINANCE_WEIGHTS, luminance, srgb_decode, srgb_encode
+from .colour import luminance, srgb_decode, srgb_encode
 
 
 def band_index(intensity: np.ndarray, layers: int) -> np.ndarray:
     """(H, W) intensity in [0, 1] -> (H, W) int band in [0, layers - 1]."""
-    bands = np.floor(intensity * np.float32(layers))
-    return np.clip(bands, 0, layers - 1).astype(np.int32)
+    bands = (np.fmax(intensity, np.float32(0)) * np.float32(layers)).astype(np.int32)  # floor, as >= 0
+    return np.minimum(bands, np.int32(layers - 1), out=bands)
 
 
 def band_level(intensity: np.ndarray, layers: int) -> np.ndarray:
@@ -30,6 +30,7 @@ def toon_colour(
     *,
     layers: int,
     colour_mode: str = "value",
+    shaded_luminance: np.ndarray | None = None,
 ) -> np.ndarray:
     """(H, W, 3) display-referred toon colour.
 
@@ -42,13 +43,19 @@ def toon_colour(
     colour_mode : ``value`` scales the colour so its display intensity is exactly
         the band's level, keeping its hue; ``channels`` quantises the sRGB R, G and
         B values separately into N levels each.
+    shaded_luminance : (H, W) linear luminance of ``shaded``, if already known.
     """
     if colour_mode == "channels":
         return band_level(srgb_encode(shaded), layers)
-    target = srgb_decode(band_level(intensity, layers))  # linear luminance to reach
-    lum = luminance(shaded)
-    hue_source = np.where((lum > 1e-6)[..., None], shaded, albedo)
-    hue_luminance = np.maximum(hue_source @ LUMINANCE_WEIGHTS, np.float32(1e-6))
-    grey = (hue_source.max(axis=-1) <= 1e-6)[..., None]
-    hue = np.where(grey, np.float32(1.0), hue_source / hue_luminance[..., None])
-    return srgb_encode(hue * target[..., None])
+    levels = srgb_decode((np.arange(layers, dtype=np.float32) + 1) / np.float32(layers))
+    target = levels[band_index(intensity, layers)]  # linear luminance each pixel must reach
+    lum = luminance(shaded) if shaded_luminance is None else shaded_luminance
+    # Where the shaded colour is black, the hue comes from the albedo: adding a
+    # trace of albedo changes nothing visible elsewhere.
+    trace = np.float32(1e-6)
+    source = albedo * trace
+    source += shaded
+    lum = lum + luminance(albedo) * trace
+    scale = np.divide(target, lum, out=np.zeros_like(lum), where=lum > 0)
+    source *= scale[..., None]
+    return srgb_encode(source)

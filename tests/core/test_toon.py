@@ -22,7 +22,7 @@ def test_band_edges_are_exactly_k_over_n(layers):
 
 def test_a_ramp_gives_exactly_n_flat_shades_brighter_to_the_right():
     layers = 5
-    passes = ramp_passes(width=1000)
+    passes = ramp_passes(width=1000, low=0.0005)  # 0 would be a black albedo, which stays black
     rgba = toon_core.stylize(passes, "toon", shading="flat", outer_lines=False, inner_lines=False)
     row = rgba[2, :, :3]
     assert np.allclose(row[:, 0], row[:, 1]) and np.allclose(row[:, 1], row[:, 2])  # grey stays grey
@@ -32,7 +32,7 @@ def test_a_ramp_gives_exactly_n_flat_shades_brighter_to_the_right():
     assert shades == pytest.approx((np.arange(layers) + 1) / layers, abs=2e-3)
     assert np.all(np.diff(row[:, 0]) >= -1e-6)  # float rounding within a band only
     # the band changes where the ramp crosses k / N (within one pixel of the ramp)
-    ramp = np.linspace(0, 1, 1000)
+    ramp = np.linspace(0.0005, 1, 1000)
     changes = np.flatnonzero(np.diff(row[:, 0]) > 1e-3) + 1
     assert ramp[changes] == pytest.approx(np.arange(1, layers) / layers, abs=1.5 / 1000)
 
@@ -93,3 +93,23 @@ def test_transparent_background_and_white_background():
     assert np.all(opaque[0, 0] == 1.0)
     assert clear[0, 0, 3] == 0.0 and clear[2, 2, 3] == 1.0
     assert opaque.dtype == np.float32 and opaque.shape == (6, 6, 4)
+
+
+def test_unlit_pixels_take_the_albedo_hue_and_black_stays_black():
+    albedo = np.float32([[[0.6, 0.3, 0.1], [0.0, 0.0, 0.0]]])
+    light = np.zeros((1, 2, 3), np.float32)  # no light reaches either pixel: band 0
+    passes = flat_passes(np.full((1, 2), 2.0), albedo=albedo, light=light)
+    rgb = toon_core.stylize(passes, "toon", inner_lines=False, outer_lines=False)[0, :, :3]
+    unlit = srgb_decode(rgb[0])
+    assert unlit / unlit.sum() == pytest.approx(albedo[0, 0] / albedo[0, 0].sum(), rel=1e-3)
+    assert float(srgb_encode(luminance(unlit))) == pytest.approx(1 / 5, abs=2e-3)  # the darkest band
+    assert np.all(rgb[1] == 0)
+
+
+def test_the_srgb_table_matches_the_formula():
+    from toon_core.colour import srgb_encode_exact
+
+    x = np.linspace(-0.1, 1.1, 200_001, dtype=np.float32)
+    assert np.abs(srgb_encode(x) - srgb_encode_exact(x)).max() < 1e-4
+    assert srgb_encode(np.float32([np.nan]))[0] == 0
+    assert srgb_decode(srgb_encode_exact(x.clip(0, 1))) == pytest.approx(x.clip(0, 1), abs=1e-5)

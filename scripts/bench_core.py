@@ -1,0 +1,98 @@
+"""Benchmark toon_core on realistic 1920x1080 passes (foreground about 60%), one core.
+
+Prints, for each style and for read_passes on a 1080p EXR: the median of
+--runs runs in milliseconds, megapixels per second, and the ratio to
+np.copyto of the input bytes measured in the same run (the floor any
+full-image pass must pay).  The requirement is every style within 10x that copy.
+
+    .venv/bin/python scripts/bench_core.py [--runs 7] [--width 1920 --height 1080]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")  # one core, before NumPy loads
+
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import toon_core  # noqa: E402
+from toon_core.synthetic import still_life  # noqa: E402
+
+LIMIT = 10.0
+
+
+def median_ms(function, runs: int) -> float:
+    function()  # warm up
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times) * 1000
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=7)
+    parser.add_argument("--width", type=int, default=1920)
+    parser.add_argument("--height", type=int, default=1080)
+    args = parser.parse_args()
+
+    passes = still_life(args.width, args.height)
+    inputs = [a for a in (passes.depth, passes.normal, passes.albedo, passes.light, passes.alpha, passes.object_index)]
+    sources = [a.copy() for a in inputs]
+    targets = [np.empty_like(a) for a in inputs]
+    input_bytes = sum(a.nbytes for a in inputs)
+
+    def copy_inputs():
+        for target, source in zip(targets, sources):
+            np.copyto(target, source)
+
+    copy_ms = median_ms(copy_inputs, args.runs)
+    megapixels = args.width * args.height / 1e6
+    print(f"{args.width}x{args.height}, foreground {passes.foreground.mean():.0%}, "
+          f"{input_bytes / 1e6:.0f} MB of passes, median of {args.runs} runs, NumPy {np.__version__}")
+    print(f"np.copyto of the input bytes: {copy_ms:.1f} ms")
+    print(f"{'what':24s}{'ms':>9s}{'MP/s':>9s}{'x copy':>9s}")
+
+    rows = []
+    for name in toon_core.PRESETS:
+        fresh = lambda name=name: toon_core.stylize(_fresh(passes), name)  # noqa: E731
+        rows.append((f"stylize {name}", median_ms(fresh, args.runs)))
+    rows.append(("stylize_many (all four)", median_ms(
+        lambda: toon_core.stylize_many(_fresh(passes), {n: n for n in toon_core.PRESETS}), args.runs)))
+    with tempfile.TemporaryDirectory() as folder:
+        path = toon_core.write_passes(Path(folder) / "frame.exr", passes)
+        rows.append(("read_passes (1080p EXR)", median_ms(lambda: toon_core.read_passes(path), args.runs)))
+        rgba = toon_core.stylize(passes, "toon")
+        rows.append(("write_image (PNG)", median_ms(lambda: toon_core.write_image(Path(folder) / "t.png", rgba), args.runs)))
+
+    failed = False
+    for name, ms in rows:
+        ratio = ms / copy_ms
+        mark = ""
+        if name.startswith("stylize ") and ratio > LIMIT:
+            mark, failed = f"  over the {LIMIT:g}x limit", True
+        print(f"{name:24s}{ms:9.1f}{megapixels / (ms / 1000):9.1f}{ratio:9.1f}{mark}")
+    return 1 if failed else 0
+
+
+def _fresh(passes: toon_core.Passes) -> toon_core.Passes:
+    """The same passes without the cached foreground mask, so each run pays for everything."""
+    passes.__dict__.pop("foreground", None)
+    return passes
+
+
+if __name__ == "__main__":
+    sys.exit(main())
