@@ -1,0 +1,176 @@
+#!/usr/bin/env python3
+"""How much do our styles add to a batch render?  Seconds per frame, four ways.
+
+    python scripts/bench_batch.py [--frames 1-4] [--rounds 2] [--resolution 960 540]
+
+renders frames of ``blend_files/turntable.blend`` through ``bpy`` with the
+batch defaults (scripts/batch_render.py: its samples, no denoising):
+
+1. passes only: ``render_passes.render_frame_passes`` per frame, nothing else;
+2. all four styles: ``scripts/batch_render.py --style toon,debug,sketch,pen``
+   (stylising overlapped with the next render, the default);
+3. the same with ``--serial`` (stylise, then render the next frame);
+4. Freestyle lines instead of ours: the same passes render with Blender's
+   Freestyle line rendering switched on;
+
+and prints seconds per frame for each and the overhead of each over the
+passes alone.  The target: all four styles add at most 15 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+for folder in (REPO, REPO / "scripts"):
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
+
+import batch_render  # noqa: E402
+from toon_core.frames import parse_frames  # noqa: E402
+
+SCENE = REPO / "blend_files" / "turntable.blend"
+TARGET_OVERHEAD = 15.0
+
+
+class _Clock:
+    """Wall-clock and process CPU seconds (all threads, Cycles' included) since creation."""
+
+    def __init__(self) -> None:
+        self.wall, self.cpu = time.perf_counter(), _cpu()
+
+    def per_frame(self, frames: int) -> tuple[float, float]:
+        return (time.perf_counter() - self.wall) / frames, (_cpu() - self.cpu) / frames
+
+
+def _cpu() -> float:
+    times = os.times()
+    return times.user + times.system
+
+
+def _open(resolution):
+    import bpy
+
+    with batch_render.silenced_stdout():
+        bpy.ops.wm.open_mainfile(filepath=str(SCENE))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = resolution
+    scene.render.resolution_percentage = 100
+    return scene
+
+
+def passes_only(frames, resolution, samples, work: Path, *, freestyle: bool = False) -> float:
+    """Seconds per frame for render_frame_passes alone (optionally with Freestyle on)."""
+    import bpy
+    from blender_addon import render_passes
+
+    scene = _open(resolution)
+    if freestyle:
+        scene.render.use_freestyle = True
+        scene.render.line_thickness_mode = "ABSOLUTE"
+        scene.render.line_thickness = 1.0
+        for layer in scene.view_layers:
+            layer.use_freestyle = True
+            linesets = layer.freestyle_settings.linesets
+            if not linesets:
+                linesets.new("LineSet")
+            for lineset in linesets:
+                if lineset.linestyle is None:  # without one Freestyle draws nothing ("strokes set empty")
+                    lineset.linestyle = bpy.data.linestyles.new("Ink")
+    clock = _Clock()
+    for frame in frames:
+        with batch_render.silenced_stdout():
+            render_passes.render_frame_passes(scene, work / f"passes_{frame:04d}.exr", frame=frame, samples=samples)
+    return clock.per_frame(len(frames))
+
+
+def with_styles(frames, resolution, samples, work: Path, *, serial: bool) -> float:
+    """Seconds per frame for the whole batch script, all four styles."""
+    _open(resolution)
+    argv = [
+        "batch_render.py", str(SCENE), "--style", "toon,debug,sketch,pen",
+        "--frames", ",".join(map(str, frames)), "--samples", str(samples),
+        "--resolution", *map(str, resolution), "-o", str(work / "bench_####_{style}.png"),
+    ] + (["--serial"] if serial else [])
+    clock = _Clock()
+    with contextlib.redirect_stdout(sys.stderr):  # keep our table readable; lines go to stderr
+        status = batch_render.main(argv)
+    result = clock.per_frame(len(frames))
+    if status != 0:
+        raise SystemExit(f"bench_batch: batch_render failed with status {status}")
+    return result
+
+
+def stylise_only(exr: Path, repeats: int = 3) -> float:
+    """Seconds to read one frame's passes and make all four styles, no render running."""
+    import toon_core
+
+    params = {name: toon_core.preset(name) for name in ("toon", "debug", "sketch", "pen")}
+    best = float("inf")
+    for _ in range(repeats):
+        started = time.perf_counter()
+        toon_core.stylize_many(toon_core.read_passes(exr), params)
+        best = min(best, time.perf_counter() - started)
+    return best
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--frames", default="1-4", help="frames of turntable.blend (default: 1-4)")
+    parser.add_argument("--resolution", type=int, nargs=2, default=(960, 540), metavar=("W", "H"))
+    parser.add_argument("--samples", type=int, default=batch_render.DEFAULT_SAMPLES,
+                        help=f"render samples (default: the batch default, {batch_render.DEFAULT_SAMPLES})")
+    parser.add_argument("--rounds", type=int, default=2, help="repeat every mode this often, order alternating (default: 2)")
+    parser.add_argument("--no-freestyle", action="store_true", help="skip the Freestyle run")
+    args = parser.parse_args(argv)
+    frames = parse_frames(args.frames)
+    resolution = tuple(args.resolution)
+    print(f"bench_batch: {SCENE.name}, frames {args.frames} ({len(frames)}), "
+          f"{resolution[0]}x{resolution[1]}, {args.samples} samples, no denoising", flush=True)
+    modes = {
+        "passes only": lambda work: passes_only(frames, resolution, args.samples, work),
+        "all four styles (overlapped)": lambda work: with_styles(frames, resolution, args.samples, work, serial=False),
+        "all four styles (--serial)": lambda work: with_styles(frames, resolution, args.samples, work, serial=True),
+    }
+    if not args.no_freestyle:
+        modes["Freestyle lines instead"] = lambda work: passes_only(
+            frames, resolution, args.samples, work, freestyle=True
+        )
+    results: dict[str, list[tuple[float, float]]] = {name: [] for name in modes}
+    with tempfile.TemporaryDirectory(prefix="bench_batch_") as tmp:
+        work = Path(tmp)
+        passes_only(frames[:1], resolution, args.samples, work)  # warm-up: first load and render
+        single = stylise_only(work / f"passes_{frames[0]:04d}.exr")
+        for round_number in range(args.rounds):
+            # Alternate the order so slow drift (other work on the machine) hits every mode alike.
+            order = list(modes) if round_number % 2 == 0 else list(modes)[::-1]
+            for name in order:
+                results[name].append(modes[name](work))
+                wall, cpu = results[name][-1]
+                print(f"  round {round_number + 1}: {name:30s} {wall:6.2f} s/frame wall, {cpu:6.2f} s/frame CPU", flush=True)
+    base_wall = statistics.median(w for w, _ in results["passes only"])
+    base_cpu = statistics.median(c for _, c in results["passes only"])
+    print(f"\n{'median of ' + str(args.rounds) + ' round(s)':30s}{'s/frame':>9s}{'overhead':>10s}{'CPU s/frame':>13s}{'overhead':>10s}")
+    overheads = {}
+    for name, values in results.items():
+        wall = statistics.median(w for w, _ in values)
+        cpu = statistics.median(c for _, c in values)
+        overheads[name] = 100 * (wall / base_wall - 1)
+        cells = ("", "") if name == "passes only" else (
+            f"{overheads[name]:+8.1f} %", f"{100 * (cpu / base_cpu - 1):+8.1f} %")
+        print(f"{name:30s}{wall:9.2f}{cells[0]:>10s}{cpu:13.2f}{cells[1]:>10s}")
+    print(f"(stylising one frame alone, all four styles, read + stylise, no render running: {single:.2f} s)")
+    overhead = overheads["all four styles (overlapped)"]
+    verdict = "within" if overhead <= TARGET_OVERHEAD else "OVER"
+    print(f"all four styles add {overhead:.1f} % to the passes alone: {verdict} the {TARGET_OVERHEAD:.0f} % target")
+    return 0 if overhead <= TARGET_OVERHEAD else 1
+
+if __name__ == "__main__":
+    sys.exit(main())
