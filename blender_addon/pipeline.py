@@ -12,7 +12,7 @@ Decoding a 1080p passes EXR takes about as long as stylising it, so the decoded
 The cache belongs to the WindowManager type (an attribute set by
 :func:`register`, deleted by :func:`unregister`): it lives as long as the
 extension is enabled, is never written to a .blend, and is keyed by the file's
-path, size and modification time, so a new render is always read afresh.
+path, inode, size and modification time, so a new render is always read afresh.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ class PassesCache:
 
     def read(self, path) -> toon_core.Passes:
         stat = os.stat(path)
-        key = (os.fspath(path), stat.st_mtime_ns, stat.st_size)
+        key = (os.fspath(path), stat.st_ino, stat.st_mtime_ns, stat.st_size)  # os.replace: new inode
         if key != self._key:
             self._key, self._passes = None, None  # never keep stale passes after a failed read
             self._passes = toon_core.read_passes(path)
