@@ -49,10 +49,11 @@ def main() -> int:
     parser.add_argument("--height", type=int, default=1080)
     args = parser.parse_args()
 
-    passes = still_life(args.width, args.height)
+    with tempfile.TemporaryDirectory() as folder:  # as users get them: read from an EXR
+        passes = toon_core.read_passes(toon_core.write_passes(Path(folder) / "frame.exr", still_life(args.width, args.height)))
     inputs = [a for a in (passes.depth, passes.normal, passes.albedo, passes.light, passes.alpha, passes.object_index)]
-    sources = [a.copy() for a in inputs]
-    targets = [np.empty_like(a) for a in inputs]
+    sources = [np.array(a, order="C") for a in inputs]
+    targets = [np.empty(a.shape, a.dtype) for a in inputs]
     input_bytes = sum(a.nbytes for a in inputs)
 
     def copy_inputs():

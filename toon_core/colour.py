@@ -12,7 +12,20 @@ LUMINANCE_WEIGHTS = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
     """(..., 3) linear RGB -> (...) relative luminance (BT.709 weights)."""
-    return rgb @ LUMINANCE_WEIGHTS
+    rgb = np.asarray(rgb, dtype=np.float32)
+    out = rgb[..., 0] * LUMINANCE_WEIGHTS[0]
+    out += rgb[..., 1] * LUMINANCE_WEIGHTS[1]
+    out += rgb[..., 2] * LUMINANCE_WEIGHTS[2]
+    return out
+
+
+def planar(shape: tuple[int, ...]) -> np.ndarray:
+    """An uninitialised (..., 3) float32 image stored channel by channel.
+
+    ``image[..., c]`` is contiguous, which makes per-channel work fast; the array
+    still indexes as (..., 3).
+    """
+    return np.moveaxis(np.empty((3, *shape), np.float32), 0, -1)
 
 
 def _clip_unit(x: np.ndarray) -> np.ndarray:

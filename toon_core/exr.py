@@ -193,11 +193,11 @@ def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
     for role, channel_names in found.items():
         stack = [contents.channels[name] for name in channel_names]
         if role == "light" and len(stack) == 6:
-            arrays[role] = np.stack(stack[:3], axis=-1) + np.stack(stack[3:], axis=-1)
+            arrays[role] = np.moveaxis(np.stack(stack[:3], axis=0) + np.stack(stack[3:], axis=0), 0, -1)
         elif len(stack) == 1:
             arrays[role] = stack[0]
-        else:
-            arrays[role] = np.stack(stack, axis=-1)
+        else:  # channel by channel in memory, indexed as (H, W, 3)
+            arrays[role] = np.moveaxis(np.stack(stack, axis=0), 0, -1)
     return found, arrays, layer_name
 
 

@@ -11,6 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .colour import planar
 from .errors import PassError
 
 BACKGROUND_DEPTH = 1e9
@@ -160,8 +161,15 @@ def _as_float32(role: str, value, ndim: int) -> np.ndarray:
 
 
 def _unit_normals(normal: np.ndarray) -> np.ndarray:
-    """Normals scaled to unit length; zero, NaN and inf normals become 0 (background)."""
-    length = np.sqrt(np.einsum("...i,...i->...", normal, normal))
+    """Normals scaled to unit length (stored channel by channel); zero, NaN and inf normals become 0."""
+    squared = normal[..., 0] * normal[..., 0]
+    squared += normal[..., 1] * normal[..., 1]
+    squared += normal[..., 2] * normal[..., 2]
+    length = np.sqrt(squared, out=squared)
     valid = np.isfinite(length) & (length > 1e-6)
-    scale = np.divide(1.0, length, out=np.zeros_like(length), where=valid)
-    return np.where(valid[..., None], normal * scale[..., None], np.float32(0))
+    scale = np.divide(np.float32(1), length, out=np.zeros_like(length), where=valid)
+    out = planar(normal.shape[:-1])
+    for channel in range(3):
+        np.multiply(normal[..., channel], scale, out=out[..., channel])
+        out[..., channel][~valid] = 0  # NaN * 0 is NaN: clear explicitly
+    return out

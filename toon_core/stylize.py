@@ -57,8 +57,13 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     shared = _SharedWork(passes.crop(*box) if box else None)
     for name, params in resolved.items():
         canvas = np.empty((height, width, 4), np.float32)
-        canvas[...] = (0, 0, 0, 0) if params.transparent else (1, 1, 1, 1)
-        if box is not None:
+        background = (0, 0, 0, 0) if params.transparent else (1, 1, 1, 1)
+        if box is None:
+            canvas[...] = background
+        else:
+            rows, cols = box
+            canvas[: rows.start] = canvas[rows.stop:] = background
+            canvas[rows, : cols.start] = canvas[rows, cols.stop:] = background
             _render_crop(shared, params, canvas[box])
         results[name] = canvas
     return results
@@ -137,48 +142,56 @@ class _SharedWork:
             shaded, lum, intensity = self.shading(params.shading)
             rgb = toon_colour(shaded, intensity, self.passes.albedo, layers=params.layers,
                               colour_mode=params.colour_mode, shaded_luminance=lum)
-            np.copyto(rgb, WHITE, where=~self.passes.foreground[..., None])
-            if params.inner_lines:
-                inner = self.inner(params)[..., None]
-                if params.debug:
-                    np.copyto(rgb, GREEN, where=inner)
-                else:
-                    np.multiply(rgb, np.float32(params.inner_line_darkness), out=rgb, where=inner)
-            if params.outer_lines:
-                np.copyto(rgb, RED if params.debug else np.float32(0), where=self.outer(params)[..., None])
+            background = ~self.passes.foreground
+            inner = self.inner(params) if params.inner_lines else None
+            outer = self.outer(params) if params.outer_lines else None
+            for c in range(3):
+                channel = rgb[..., c]
+                np.copyto(channel, WHITE, where=background)
+                if inner is not None:
+                    if params.debug:
+                        np.copyto(channel, GREEN[c], where=inner)
+                    else:
+                        np.multiply(channel, np.float32(params.inner_line_darkness), out=channel, where=inner)
+                if outer is not None:
+                    np.copyto(channel, RED[c] if params.debug else np.float32(0), where=outer)
             return rgb
 
         return self._get(key, compute)
 
 
 def _render_crop(shared: _SharedWork, params: StyleParams, out: np.ndarray) -> None:
-    """Draw the style into ``out``, the (h, w, 4) view of the canvas over the cropped passes.
-
-    ``out`` arrives filled with the background (white, or clear when transparent).
-    """
+    """Draw the style into every pixel of ``out``, the (h, w, 4) canvas over the cropped passes."""
     passes = shared.passes
-    if isinstance(params, SketchParams):
-        toon = shared.toon_rgb(params)
-        drawn = widen(colour_change_ink(toon, threshold=params.threshold), params.line_width)
-        colour = np.float32(0)
-    elif isinstance(params, ToonParams):
+    if isinstance(params, ToonParams) and not isinstance(params, SketchParams):
         drawn = passes.foreground | _lines(shared, params)
-        colour = shared.toon_rgb(params)
-    elif isinstance(params, PenParams):
-        drawn = widen(pen_ink(
-            shared.shading(params.shading)[2],
-            passes.foreground,
-            layers=params.layers,
-            white_threshold=params.white_threshold,
-            break_threshold=params.break_threshold,
-            curve=params.curve,
-        ), params.line_width) | _lines(shared, params)
-        colour = np.float32(0)
-    else:  # pragma: no cover - every StyleParams subclass is handled above
-        raise ParameterError(f"no renderer for {type(params).__name__}")
-    np.copyto(out[..., :3], colour, where=drawn[..., None])
+        colour = shared.toon_rgb(params)  # white on the background already
+        for c in range(3):
+            out[..., c] = colour[..., c]
+    else:
+        if isinstance(params, SketchParams):
+            ink = colour_change_ink(shared.toon_rgb(params), threshold=params.threshold)
+            drawn = widen(ink, params.line_width)
+        elif isinstance(params, PenParams):
+            drawn = widen(pen_ink(
+                shared.shading(params.shading)[2],
+                passes.foreground,
+                layers=params.layers,
+                white_threshold=params.white_threshold,
+                break_threshold=params.break_threshold,
+                curve=params.curve,
+            ), params.line_width) | _lines(shared, params)
+        else:  # pragma: no cover - every StyleParams subclass is handled above
+            raise ParameterError(f"no renderer for {type(params).__name__}")
+        paper = np.logical_not(drawn).astype(np.float32)  # black ink on white
+        for c in range(3):
+            out[..., c] = paper
     if params.transparent:
         out[..., 3] = drawn
+        for c in range(3):
+            np.copyto(out[..., c], np.float32(0), where=~drawn)
+    else:
+        out[..., 3] = 1.0
 
 
 def _lines(shared: _SharedWork, params: StyleParams) -> np.ndarray:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .colour import luminance, srgb_decode, srgb_encode
+from .colour import luminance, planar, srgb_decode, srgb_encode
 
 
 def band_index(intensity: np.ndarray, layers: int) -> np.ndarray:
@@ -45,17 +45,22 @@ def toon_colour(
         B values separately into N levels each.
     shaded_luminance : (H, W) linear luminance of ``shaded``, if already known.
     """
+    out = planar(intensity.shape)
     if colour_mode == "channels":
-        return band_level(srgb_encode(shaded), layers)
+        for c in range(3):
+            out[..., c] = band_level(srgb_encode(shaded[..., c]), layers)
+        return out
     levels = srgb_decode((np.arange(layers, dtype=np.float32) + 1) / np.float32(layers))
     target = levels[band_index(intensity, layers)]  # linear luminance each pixel must reach
     lum = luminance(shaded) if shaded_luminance is None else shaded_luminance
-    # Where the shaded colour is black, the hue comes from the albedo: adding a
-    # trace of albedo changes nothing visible elsewhere.
-    trace = np.float32(1e-6)
-    source = albedo * trace
-    source += shaded
-    lum = lum + luminance(albedo) * trace
     scale = np.divide(target, lum, out=np.zeros_like(lum), where=lum > 0)
-    source *= scale[..., None]
-    return srgb_encode(source)
+    for c in range(3):
+        out[..., c] = srgb_encode(shaded[..., c] * scale)
+    unlit = np.flatnonzero(lum <= 0)
+    if unlit.size:  # black in the shaded colour: take the hue from the albedo (black stays black)
+        albedo_unlit = albedo.reshape(-1, 3)[unlit]
+        albedo_lum = luminance(albedo_unlit)
+        hue_scale = np.divide(target.reshape(-1)[unlit], albedo_lum, out=np.zeros_like(albedo_lum),
+                              where=albedo_lum > 0)
+        out.reshape(-1, 3)[unlit] = srgb_encode(albedo_unlit * hue_scale[:, None])
+    return out

@@ -1,0 +1,382 @@
+"""scripts/batch_render.py end to end: real renders in real subprocesses.
+
+Both command forms run for real on every sample scene:
+
+* ``python scripts/batch_render.py scene.blend ARGS`` through the ``bpy`` module;
+* Blender's ``blender -b scene.blend --python-exit-code 1 --python scripts/batch_render.py -- ARGS``:
+  there is no Blender binary here, so a subprocess does what Blender does (load the
+  file, set ``sys.argv`` to Blender's command line, run the script as ``__main__``).
+
+Small renders (160x120, few samples) keep this tier quick.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "scripts" / "batch_render.py"
+BLENDS = ROOT / "blend_files"
+SCENES = ("suzanne", "still_life", "turntable")
+STYLES = ("toon", "debug", "sketch", "pen")
+SIZE = (160, 120)  # every sample scene is 320x240: --percent 50 gives the same size
+SAMPLES = "8"
+FRAME_LINE = re.compile(r"^frame\s+(\d+)\s+render\s+([\d.]+) s\s+stylise\s+([\d.]+) s\s+-> (.+)$", re.M)
+
+sys.path.insert(0, str(ROOT / "scripts"))
+import batch_render  # noqa: E402  (argument parsing only; bpy is imported when rendering)
+
+from toon_core import read_passes  # noqa: E402
+from toon_core.colour import luminance, srgb_decode, srgb_encode  # noqa: E402
+from toon_core.image_io import read_png  # noqa: E402
+from toon_core.intensity import display_intensity, resolve_shading, shaded_colour  # noqa: E402
+
+# What `blender -b BLEND --python-exit-code 1 --python SCRIPT -- ARGS` does: Blender
+# loads BLEND, then runs SCRIPT as __main__ with its own command line in sys.argv.
+BLENDER_FORM = """
+import runpy, sys
+import bpy
+blend, script, *args = sys.argv[1:]
+bpy.ops.wm.open_mainfile(filepath=blend)
+sys.argv = ["blender", "-b", blend, "--python-exit-code", "1", "--python", script, "--", *args]
+runpy.run_path(script, run_name="__main__")
+"""
+
+
+def run_python_form(blend: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), str(blend), *args],
+        capture_output=True, text=True, timeout=timeout, cwd=ROOT,
+    )
+
+
+def run_blender_form(blend: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", BLENDER_FORM, str(blend), str(SCRIPT), *args],
+        capture_output=True, text=True, timeout=timeout, cwd=ROOT,
+    )
+
+
+def frame_lines(result: subprocess.CompletedProcess) -> dict[int, tuple[float, float]]:
+    return {int(f): (float(r), float(s)) for f, r, s, _ in FRAME_LINE.findall(result.stdout)}
+
+
+def explain(result: subprocess.CompletedProcess) -> str:
+    return f"exit {result.returncode}\n--- stdout\n{result.stdout[-3000:]}\n--- stderr\n{result.stderr[-3000:]}"
+
+
+def erode(mask: np.ndarray, steps: int = 2) -> np.ndarray:
+    out = mask.copy()
+    for _ in range(steps):
+        shrunk = out.copy()
+        shrunk[1:] &= out[:-1]
+        shrunk[:-1] &= out[1:]
+        shrunk[:, 1:] &= out[:, :-1]
+        shrunk[:, :-1] &= out[:, 1:]
+        shrunk[[0, -1], :] = False
+        shrunk[:, [0, -1]] = False
+        out = shrunk
+    return out
+
+
+def shade_levels(rgba: np.ndarray, mask: np.ndarray, cover: float = 0.95) -> int:
+    """How many display intensities (to 0.01) it takes to cover ``cover`` of the pixels in ``mask``."""
+    intensity = srgb_encode(luminance(srgb_decode(rgba[..., :3])))
+    _, counts = np.unique(np.rint(intensity[mask] * 100).astype(int), return_counts=True)
+    counts = np.sort(counts)[::-1]
+    return int(np.searchsorted(np.cumsum(counts) / counts.sum(), cover) + 1)
+
+
+def ink(rgba: np.ndarray) -> np.ndarray:
+    return rgba[..., :3].mean(axis=-1) < 0.5
+
+
+# ----------------------------------------------------------------------------
+# Both command forms parse to the same options (no render needed)
+
+ARGUMENT_SETS = [
+    ["--style", "toon,pen", "--frames", "1-24", "-o", "out/shot_####_{style}.png"],
+    ["--style", "debug", "--frames", "1-100x2,150", "--samples", "4", "--resolution", "640", "360",
+     "--engine", "EEVEE", "--skip-existing", "--keep-passes", "passes", "-o", "//x_##.exr"],
+    ["--style", "pen,sketch", "--percent", "50", "--layers", "12", "--no-outer-lines",
+     "--param", "pen.white_threshold=0.6", "--normal-threshold", "37deg", "--denoise", "--serial"],
+    [],
+]
+
+
+@pytest.mark.parametrize("args", ARGUMENT_SETS, ids=["issue-example", "render-options", "style-params", "defaults"])
+def test_both_command_forms_parse_to_identical_options(args):
+    python_form = batch_render.parse_options(["scripts/batch_render.py", "blend_files/suzanne.blend", *args])
+    blender_form = batch_render.parse_options(
+        ["blender", "-b", "blend_files/suzanne.blend", "--python-exit-code", "1",
+         "--python", "scripts/batch_render.py", "--", *args]
+    )
+    assert vars(python_form) == vars(blender_form)
+    assert python_form.blend == str((Path.cwd() / "blend_files/suzanne.blend").resolve())
+    assert batch_render.is_blender_form(["blender", "-b", "x.blend", "-P", "s.py", "--", "a.blend"])
+    assert not batch_render.is_blender_form(["scripts/batch_render.py", "x.blend", "--style", "toon"])
+
+
+def test_blender_scene_flag_and_style_flags_reach_the_options():
+    options = batch_render.parse_options(
+        ["blender", "-b", "--factory-startup", "s.blend", "-S", "Shot 2", "-P", "batch_render.py", "--",
+         "--style", "toon,pen", "--layers", "7", "--param", "pen.white_threshold=0.6"]
+    )
+    assert options.blend.endswith("s.blend") and options.scene == "Shot 2"
+    assert options.style_params["toon"].layers == 7
+    assert options.style_params["pen"].layers == 7
+    assert options.style_params["pen"].white_threshold == 0.6
+    assert options.style_params["toon"].outer_lines and not options.style_params["pen"].inner_lines
+
+
+def test_help_says_the_defaults_render_fast():
+    result = subprocess.run([sys.executable, str(SCRIPT), "--help"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, explain(result)
+    text = " ".join(result.stdout.split())
+    assert f"{batch_render.DEFAULT_SAMPLES} samples and no denoising" in text
+    for flag in ("--keep-passes", "--samples", "--resolution", "--percent", "--engine", "--skip-existing",
+                 "--layers", "--white-threshold", "--line-width", "--frames", "--denoise"):
+        assert flag in text
+    assert "blender -b" in text and "-- [options]" in text
+
+
+# ----------------------------------------------------------------------------
+# End to end on every sample scene
+
+
+@pytest.fixture(scope="module")
+def python_form_runs(tmp_path_factory):
+    """Each scene rendered once through `python scripts/batch_render.py`, all four styles."""
+    runs = {}
+
+    def run(scene: str):
+        if scene not in runs:
+            folder = tmp_path_factory.mktemp(f"python_form_{scene}")
+            frames = "1-2" if scene == "turntable" else "1"
+            result = run_python_form(
+                BLENDS / f"{scene}.blend", "--style", ",".join(STYLES), "--frames", frames,
+                "--resolution", *map(str, SIZE), "--samples", SAMPLES,
+                "--keep-passes", str(folder / "passes"),
+                "--param", "pen.outer_lines=false", "--param", "pen.white_threshold=0.6",
+                "-o", str(folder / "img" / "shot_####_{style}.png"),
+            )
+            runs[scene] = (result, folder, [int(f) for f in frames.split("-")])
+        return runs[scene]
+
+    return run
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_python_form_writes_every_style_with_its_properties(python_form_runs, scene):
+    result, folder, frames = python_form_runs(scene)
+    assert result.returncode == 0, explain(result)
+    lines = frame_lines(result)
+    assert sorted(lines) == frames, explain(result)
+    assert all(render > 0 and stylise > 0 for render, stylise in lines.values())
+    assert f"{len(frames)} frame(s) written, 0 skipped, 0 failed" in result.stdout
+    assert sorted(p.name for p in (folder / "img").iterdir()) == sorted(
+        f"shot_{f:04d}_{s}.png" for f in frames for s in STYLES
+    ), "exactly the requested images, no temporary files left"
+
+    for frame in frames:
+        passes = read_passes(folder / "passes" / f"passes_{frame:04d}.exr")
+        images = {s: read_png(folder / "img" / f"shot_{frame:04d}_{s}.png") for s in STYLES}
+        for style, image in images.items():
+            assert image.shape == (SIZE[1], SIZE[0], 4), style
+        assert passes.depth.shape == (SIZE[1], SIZE[0])
+
+        # debug: outer lines pure red, inner lines pure green (where toon has its lines instead)
+        debug = np.rint(images["debug"][..., :3] * 255).astype(int)
+        toon = np.rint(images["toon"][..., :3] * 255).astype(int)
+        red, green = (255, 0, 0), (0, 255, 0)
+        outer = np.all(debug == red, axis=-1) & ~np.all(toon == red, axis=-1)
+        inner = np.all(debug == green, axis=-1) & ~np.all(toon == green, axis=-1)
+        assert outer.sum() > 50 and inner.sum() > 10, (outer.sum(), inner.sum())
+        assert np.all(toon[outer] == 0, axis=-1).mean() > 0.95, "toon's outer lines are black"
+        same = ~outer & ~inner
+        assert np.abs(toon[same] - debug[same]).max() <= 1, "elsewhere debug is the toon image"
+
+        # toon: a few flat shades per material (object) off its lines, where the render has many
+        index = np.rint(passes.object_index).astype(int)
+        lit = display_intensity(shaded_colour(passes, resolve_shading(passes, "auto")))
+        rendered = np.dstack([lit] * 3 + [np.ones_like(lit)])
+        off_lines = passes.foreground & same
+        checked = 0
+        for value in np.unique(index[passes.foreground]):
+            region = erode(index == value) & off_lines
+            if region.sum() < 150:
+                continue
+            checked += 1
+            assert shade_levels(images["toon"], region, cover=0.98) <= 5, (scene, value)  # preset: 5 layers
+            assert shade_levels(rendered, region, cover=0.98) > 5 or np.ptp(lit[region]) < 0.2
+        assert checked >= 2
+
+        # pen (white_threshold 0.6, no outer lines): blank at or above the threshold, ink below
+        pen = images["pen"]
+        assert set(np.unique(np.rint(pen[..., :3] * 255))) <= {0.0, 255.0}
+        pen_ink = ink(pen)
+        assert not pen_ink[lit >= 0.6].any()
+        assert (lit >= 0.6).sum() > 100, "the check above must cover some pixels"
+        dark = (lit < 0.5) & passes.foreground
+        assert dark.sum() > 100 and pen_ink[dark].mean() > 0.05
+
+        # sketch: black ink on white, a drawing rather than a fill
+        sketch = ink(images["sketch"])
+        assert 0.002 < sketch.mean() < 0.4
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_blender_form_gives_the_same_images(python_form_runs, scene, tmp_path):
+    reference, folder, frames = python_form_runs(scene)
+    assert reference.returncode == 0, explain(reference)
+    frame_list = "1-2" if scene == "turntable" else "1"
+    result = run_blender_form(
+        BLENDS / f"{scene}.blend", "--style", ",".join(STYLES), "--frames", frame_list,
+        "--percent", "50", "--samples", SAMPLES,
+        "--param", "pen.outer_lines=false", "--param", "pen.white_threshold=0.6",
+        "-o", str(tmp_path / "shot_####_{style}.png"),
+    )
+    assert result.returncode == 0, explain(result)
+    assert sorted(frame_lines(result)) == frames
+    for frame in frames:
+        for style in STYLES:
+            ours = read_png(tmp_path / f"shot_{frame:04d}_{style}.png")
+            theirs = read_png(folder / "img" / f"shot_{frame:04d}_{style}.png")
+            assert ours.shape == theirs.shape == (SIZE[1], SIZE[0], 4)
+            differing = np.any(np.abs(ours - theirs) > 2 / 255, axis=-1).mean()
+            assert differing < 0.01, (style, differing)
+
+
+# ----------------------------------------------------------------------------
+# Reruns, farms, failures
+
+
+def test_skip_existing_reruns_only_what_is_missing(tmp_path):
+    blend = BLENDS / "turntable.blend"
+    args = ["--style", "toon,sketch", "--frames", "1-3", "--resolution", "80", "60", "--samples", "2",
+            "--keep-passes", str(tmp_path / "passes"), "-o", str(tmp_path / "t_####_{style}.png")]
+    first = run_python_form(blend, *args)
+    assert first.returncode == 0, explain(first)
+    images = sorted(tmp_path.glob("t_*.png"))
+    assert len(images) == 6
+    stamps = {p: p.stat().st_mtime_ns for p in images}
+
+    again = run_python_form(blend, *args, "--skip-existing")
+    assert again.returncode == 0, explain(again)
+    assert frame_lines(again) == {}
+    assert again.stdout.count("skipped") >= 3 and "0 frame(s) written, 3 skipped" in again.stdout
+    assert {p: p.stat().st_mtime_ns for p in images} == stamps
+
+    (tmp_path / "t_0002_sketch.png").unlink()  # frame 2 incomplete: restylised from its kept passes
+    (tmp_path / "t_0003_toon.png").unlink()
+    (tmp_path / "passes" / "passes_0003.exr").unlink()  # frame 3: no passes either, so rendered
+    third = run_python_form(blend, *args, "--skip-existing")
+    assert third.returncode == 0, explain(third)
+    assert re.search(r"^frame\s+2\s+passes reused\s+stylise", third.stdout, re.M), third.stdout
+    assert sorted(frame_lines(third)) == [3]
+    assert "2 frame(s) written, 1 skipped" in third.stdout
+    assert (tmp_path / "t_0002_sketch.png").is_file() and (tmp_path / "t_0003_toon.png").is_file()
+    assert (tmp_path / "passes" / "passes_0003.exr").is_file()
+    assert stamps[tmp_path / "t_0001_toon.png"] == (tmp_path / "t_0001_toon.png").stat().st_mtime_ns
+    assert not [p for p in tmp_path.rglob("*") if "partial" in p.name or p.name.startswith(".")]
+
+
+def test_frame_ranges_split_across_processes_share_nothing(tmp_path):
+    """Two 'machines' render halves of the range at once into one folder."""
+    blend = BLENDS / "turntable.blend"
+    common = ["--style", "toon,pen", "--resolution", "80", "60", "--samples", "2",
+              "-o", str(tmp_path / "farm_####_{style}.png")]
+    workers = [
+        subprocess.Popen([sys.executable, str(SCRIPT), str(blend), "--frames", frames, *common],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        for frames in ("1-2", "3-4")
+    ]
+    outputs = [worker.communicate(timeout=120) for worker in workers]
+    assert [w.returncode for w in workers] == [0, 0], outputs
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        f"farm_{f:04d}_{s}.png" for f in range(1, 5) for s in ("toon", "pen")
+    )
+    assert {int(m) for out, _ in outputs for m in re.findall(r"^frame\s+(\d+)\s+render", out, re.M)} == {1, 2, 3, 4}
+
+
+def test_a_failed_frame_is_reported_and_the_others_go_on(tmp_path):
+    (tmp_path / "f_0002_toon.png").mkdir()  # frame 2's image cannot be written: a folder is in the way
+    result = run_python_form(
+        BLENDS / "turntable.blend", "--style", "toon", "--frames", "1-3", "--resolution", "80", "60",
+        "--samples", "2", "-o", str(tmp_path / "f_####_{style}.png"),
+    )
+    assert result.returncode == 1, explain(result)
+    assert re.search(r"^frame\s+2\s+FAILED", result.stdout, re.M), result.stdout
+    assert sorted(frame_lines(result)) == [1, 3]
+    assert (tmp_path / "f_0001_toon.png").is_file() and (tmp_path / "f_0003_toon.png").is_file()
+    assert "failed frames: 2" in result.stdout
+
+
+# ----------------------------------------------------------------------------
+# Bad input: exit status 2, a message that says what to do, nothing written
+
+
+@pytest.fixture(scope="module")
+def broken_blends(tmp_path_factory):
+    """suzanne.blend saved without a camera, and saved with the Workbench engine."""
+    folder = tmp_path_factory.mktemp("broken")
+    code = (
+        "import bpy, sys\n"
+        "bpy.ops.wm.open_mainfile(filepath=sys.argv[1])\n"
+        "scene = bpy.context.scene\n"
+        "scene.render.engine = 'BLENDER_WORKBENCH'\n"
+        "bpy.ops.wm.save_as_mainfile(filepath=sys.argv[2] + '/workbench.blend')\n"
+        "scene.render.engine = 'CYCLES'\n"
+        "bpy.data.objects.remove(scene.camera)\n"
+        "bpy.ops.wm.save_as_mainfile(filepath=sys.argv[2] + '/no_camera.blend')\n"
+    )
+    made = subprocess.run([sys.executable, "-c", code, str(BLENDS / "suzanne.blend"), str(folder)],
+                          capture_output=True, text=True, timeout=120)
+    assert made.returncode == 0, explain(made)
+    return folder
+
+
+@pytest.mark.parametrize("form", ["python", "blender"])
+@pytest.mark.parametrize(
+    "case, expected",
+    [
+        ("no_camera", "has no camera"),
+        ("workbench", "Workbench"),
+        ("unwritable", "cannot write images to"),
+        ("unknown_style", "valid styles: toon, debug, sketch, pen"),
+        ("frames_outside", "whose range is 1-24"),
+    ],
+)
+def test_bad_input_is_a_usage_error(broken_blends, tmp_path, form, case, expected):
+    blend = BLENDS / "turntable.blend"
+    output = tmp_path / "out" / "x_####_{style}.png"
+    args = ["--frames", "1", "--resolution", "80", "60", "--samples", "1", "--style", "toon,pen"]
+    if case in ("no_camera", "workbench"):
+        blend = broken_blends / f"{case}.blend"
+    elif case == "unwritable":
+        (tmp_path / "out").write_text("a file where the output folder should be")
+    elif case == "unknown_style":
+        args[args.index("toon,pen")] = "toon,watercolour"
+    elif case == "frames_outside":
+        args[1] = "20-30"
+    run = run_python_form if form == "python" else run_blender_form
+    result = run(blend, *args, "-o", str(output))
+    assert result.returncode == 2, explain(result)
+    assert expected in result.stderr, explain(result)
+    assert frame_lines(result) == {}
+    assert not list(tmp_path.rglob("*.png"))
+
+
+@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root can write anywhere")
+def test_a_read_only_output_folder_is_a_usage_error(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    result = run_python_form(BLENDS / "turntable.blend", "--frames", "1", "-o", str(locked / "x_####.png"))
+    assert result.returncode == 2 and "cannot write images to" in result.stderr, explain(result)
