@@ -253,13 +253,15 @@ def temporary_pass_settings(
 ) -> Iterator[object]:
     """Set ``scene`` up to render the passes; put every setting back on exit.
 
-    Inside: the passes of :data:`PASSES` on ``view_layer`` (default the active
-    one), transparent film, 32-bit multilayer OpenEXR output, no sequencer
-    strips in place of the render, ``samples`` render samples if given
+    Inside: ``view_layer`` (default the active one) is the only view layer
+    rendered, with the passes of :data:`PASSES`; transparent film; 32-bit
+    multilayer OpenEXR output; no sequencer strips in place of the render;
+    ``samples`` render samples if given
     (Cycles ``samples``, EEVEE ``taa_render_samples``) and Cycles denoising
     only if ``denoise``.  On exit, also on an exception, the passes that were
-    off, the film, the output format, path, depth, codec and colour mode, the
-    samples and denoising are as the user had them.  Yields the view layer.
+    off, the view layers' Use for Rendering, the film, the output format,
+    path, depth, codec and colour mode, the sequencer, the samples and
+    denoising are as the user had them.  Yields the view layer.
     """
     if samples is not None and samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
@@ -267,6 +269,9 @@ def temporary_pass_settings(
     render = scene.render
     saved = _Saved()
     try:
+        # Only this layer renders (``render(layer=...)`` does not restrict it).
+        for other in scene.view_layers:
+            saved.set(other, "use", other == layer)
         for attribute, _, _ in PASSES:
             saved.set(layer, attribute, True)
         saved.set(render, "film_transparent", True)
@@ -289,7 +294,7 @@ def temporary_pass_settings(
 
 
 def camera_matrices(scene) -> tuple[np.ndarray, np.ndarray]:
-    """``(world_to_camera, world_to_ndc)`` of the scene camera now, OpenEXR convention.
+    """``(world_to_camera, world_to_ndc)`` of the scene camera at the current frame, OpenEXR convention.
 
     Both are (4, 4) float32 for row vectors (``[x, y, z, 1] @ M``).
     ``world_to_camera`` is Blender's ``camera.matrix_world.inverted()`` (scale
@@ -302,6 +307,10 @@ def camera_matrices(scene) -> tuple[np.ndarray, np.ndarray]:
     render = scene.render
     width, height = _resolution(render)
     depsgraph = _view_layer(scene, None).depsgraph
+    # During an animation render the render has its own depsgraph and the
+    # scene's is still at an earlier frame: bring it to the current one.
+    depsgraph.update()
+    camera = camera.evaluated_get(depsgraph)
     projection = np.array(
         camera.calc_matrix_camera(
             depsgraph,
