@@ -65,7 +65,11 @@ def add_style_arguments(parser: argparse.ArgumentParser) -> None:
     for spec in all_parameter_specs().values():
         flag = "--" + spec.name.replace("_", "-")
         owners = _styles_having(spec.name)
-        suffix = "" if len(owners) == len(PRESETS) else f" [{', '.join(owners)}]"
+        defaults = {style: getattr(PRESETS[style], spec.name) for style in owners}
+        if len(set(map(str, defaults.values()))) > 1:
+            suffix = " Defaults: " + ", ".join(f"{style} {value}" for style, value in defaults.items()) + "."
+        else:
+            suffix = "" if len(owners) == len(PRESETS) else f" [{', '.join(owners)}]"
         help_text = spec.help.replace("%", "%%") + suffix
         if spec.kind == "bool":
             group.add_argument(flag, dest=spec.name, action=argparse.BooleanOptionalAction,
@@ -73,7 +77,9 @@ def add_style_arguments(parser: argparse.ArgumentParser) -> None:
         elif spec.kind == "choice":
             group.add_argument(flag, dest=spec.name, choices=spec.choices, default=None, help=help_text)
         else:
-            bounds = f" Range [{spec.minimum:g}, {spec.maximum:g}]."
+            ranges = {(s.minimum, s.maximum) for cls in STYLE_CLASSES.values()
+                      for s in parameter_specs(cls) if s.name == spec.name}
+            bounds = f" Range [{spec.minimum:g}, {spec.maximum:g}]." if len(ranges) == 1 else ""
             group.add_argument(flag, dest=spec.name, type=_number_parser(spec), default=None,
                                metavar=spec.kind.upper(), help=help_text + bounds)
     group.add_argument(

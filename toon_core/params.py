@@ -117,7 +117,7 @@ class ToonParams(StyleParams):
 
     style: ClassVar[str] = "toon"
 
-    layers: int = _param(5, "Number of flat shading bands.", minimum=1, maximum=256)
+    layers: int = _param(5, "Number of bands the intensity is quantised into.", minimum=1, maximum=256)
     colour_mode: str = _param(
         "value",
         "value: quantise the intensity and keep the hue; channels: quantise R, G "
