@@ -213,10 +213,17 @@ class _Saved:
         setattr(owner, attribute, value)
 
     def restore(self) -> None:
+        """Put every value back (one that fails does not stop the others), then report failures."""
+        failed = []
         # Forward order: media_type before file_format before color_depth (5.x).
         for owner, attribute, value in self._values:
-            if getattr(owner, attribute) != value:
-                setattr(owner, attribute, value)
+            try:
+                if getattr(owner, attribute) != value:
+                    setattr(owner, attribute, value)
+            except (AttributeError, TypeError, ValueError, ReferenceError) as error:
+                failed.append(f"{attribute} = {value!r} ({error})")
+        if failed:
+            raise RuntimeError("Could not restore the render settings: " + "; ".join(failed))
 
 
 def _image_settings_attributes(image_settings) -> list[str]:
