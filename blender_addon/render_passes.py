@@ -23,8 +23,8 @@ reads both) plus two standard OpenEXR attributes in every part's header:
     is the top.  The standard says to discard z; here z is 0 at the camera's
     clip start and 1 at its clip end (a D3D-style depth-buffer value), and the
     fourth component before the division is the planar depth (1 for an
-    orthographic camera).  Panoramic cameras have no such matrix: the
-    attribute then describes the plain perspective lens.
+    orthographic camera).  Panoramic cameras have no such matrix: for them
+    ``worldToNDC`` is not meaningful (``worldToCamera`` is).
 
 Everything the render needs (passes, transparent film, the EXR format, samples,
 no denoising) is changed only for the render and then put back as it was,
@@ -419,11 +419,18 @@ def _save_render_result(scene, target: Path) -> None:
     if target.is_dir():
         raise RenderSetupError(f"Cannot write {target}: it is a folder; give a file name ending in .exr")
     world_to_camera, world_to_ndc = camera_matrices(scene)
+    # Whole or not at all: a failure leaves no file without its matrices at ``target``.
+    partial = target.with_name(f".{target.stem}.{os.getpid()}.partial.exr")
     try:
-        result.save_render(str(target), scene=scene)
-    except RuntimeError as error:
-        raise RenderSetupError(f"Could not write {target}: {error}") from None
-    add_header_attributes(target, {"worldToCamera": world_to_camera, "worldToNDC": world_to_ndc})
+        try:
+            result.save_render(str(partial), scene=scene)
+        except RuntimeError as error:
+            raise RenderSetupError(f"Could not write {target}: {error}") from None
+        add_header_attributes(partial, {"worldToCamera": world_to_camera, "worldToNDC": world_to_ndc})
+        os.replace(partial, target)
+    finally:
+        with contextlib.suppress(OSError):
+            partial.unlink()
 
 
 def _absolute(path: str | os.PathLike) -> Path:

@@ -253,6 +253,24 @@ def assert_planar_front_face(depth, *, rtol):
     assert on_front.mean() > 0.5  # the side faces seen off-axis are farther
 
 
+def test_world_to_ndc_for_an_orthographic_camera(out_dir):
+    scene, cube = build_marker_scene(size=(64, 48))
+    scene.camera.data.type = "ORTHO"
+    scene.camera.data.ortho_scale = 7.0
+    path = render_passes.render_frame_passes(scene, out_dir / "ortho.exr", samples=1, view_layer=LAYER)
+    passes = toon_core.read_passes(path, layer=LAYER)
+    _, world_to_ndc = render_passes.camera_matrices(scene)
+    homogeneous = np.c_[corners(cube), np.ones(8)] @ world_to_ndc
+    np.testing.assert_allclose(homogeneous[:, 3], 1.0, atol=1e-6)  # no perspective divide
+    projected = homogeneous[:, :3]
+    first_row, last_row, first_column, last_column = bounding_box(passes.object_index == MARKER_INDEX)
+    assert abs(first_row + 0.5 - projected[:, 1].min() * 48) <= 1.0
+    assert abs(last_row + 0.5 - projected[:, 1].max() * 48) <= 1.0
+    assert abs(first_column + 0.5 - projected[:, 0].min() * 64) <= 1.0
+    assert abs(last_column + 0.5 - projected[:, 0].max() * 64) <= 1.0
+    assert sorted(p.name for p in out_dir.iterdir()) == ["ortho.exr"]  # no partial files left
+
+
 def test_object_up_left_of_the_camera_is_top_left_in_every_pass(marker_render):
     passes, _, facts = marker_render
     width, height = facts["size"]
