@@ -3,7 +3,7 @@
 
     python scripts/make_gallery.py out/ -o out/gallery.png
 
-reads ``out/<scene>/*_<style>.png`` (the first frame of each scene, as
+reads ``out/<scene>/*_<style>.png`` (the middle frame of each scene, as
 ``scripts/demo.py`` writes them) and writes the sheet with the scene and style
 names drawn in a small built-in bitmap font (NumPy only, no font files).
 """
@@ -186,7 +186,7 @@ def contact_sheet(
 
 
 def find_images(folder: Path, *, styles: tuple[str, ...] = STYLES) -> dict[str, dict[str, Path]]:
-    """{scene: {style: first frame's image}} from ``folder/<scene>/*_<style>.png``."""
+    """{scene: {style: image}} from ``folder/<scene>/*_<style>.png``, the middle frame of each scene."""
     found: dict[str, dict[str, Path]] = {}
     scenes = sorted(
         (p for p in Path(folder).iterdir() if p.is_dir()),
@@ -196,8 +196,8 @@ def find_images(folder: Path, *, styles: tuple[str, ...] = STYLES) -> dict[str, 
         images = {}
         for style in styles:
             candidates = sorted(scene.glob(f"*_{style}.png"))
-            if candidates:
-                images[style] = candidates[0]
+            if candidates:  # the middle frame (rounded down): the turntable's side view
+                images[style] = candidates[(len(candidates) - 1) // 2]
         if images:
             found[scene.name] = images
     return found
