@@ -250,6 +250,9 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "blend_files", help="folder for the .blend files")
     parser.add_argument("names", nargs="*", help=f"scenes to build: {', '.join(BUILDERS)} (default all)")
     args = parser.parse_args(argv)
+    if bpy.app.version >= (5, 0, 0):
+        print(f"warning: Blender {bpy.app.version_string} saves files that Blender 4.5 cannot open; "
+              "the committed files are made with .venv-blender45/bin/python", file=sys.stderr)
     unknown = [name for name in args.names if name not in BUILDERS]
     if unknown:
         parser.error(f"unknown scene {unknown[0]!r}; choose from {', '.join(BUILDERS)}")

@@ -502,3 +502,25 @@ def test_handler_saves_each_frame_of_an_animation(open_blend, out_dir):
         passes = toon_core.read_passes(path)
         assert passes.object_index is not None and passes.depth.shape == (36, 48)
         np.testing.assert_allclose(camera_position(passes.world_to_camera), orbit_position(frame), atol=1e-4)
+
+
+# --------------------------------------------------------------------------
+# The sample files
+
+
+@pytest.mark.parametrize("name", ["suzanne", "still_life", "turntable"])
+def test_sample_files_open_here_and_are_set_up_for_the_styles(open_blend, blend_files, name):
+    assert (blend_files / f"{name}.blend").stat().st_size < 1024 * 1024
+    scene = open_blend(name)
+    assert bpy.data.version < (5, 0, 0), "saved by Blender 5.x: Blender 4.5 cannot open it"
+    assert scene.render.engine == "CYCLES"
+    assert (scene.render.resolution_x, scene.render.resolution_y) == (320, 240)
+    render_passes.check_scene(scene)
+    assert render_passes.enable_passes(scene) == []  # every pass already on
+    indices = [obj.pass_index for obj in scene.objects if obj.type == "MESH"]
+    assert len(set(indices)) == len(indices) and 0 not in indices
+    if name == "still_life":
+        image = bpy.data.images["Quadrants"]
+        assert image.packed_file is not None and tuple(image.size) == (64, 64)
+    if name == "turntable":
+        assert (scene.frame_start, scene.frame_end) == (1, 24)
