@@ -262,13 +262,13 @@ def temporary_pass_settings(
 
     Inside: ``view_layer`` (default the active one) is the only view layer
     rendered, with the passes of :data:`PASSES`; transparent film; 32-bit
-    multilayer OpenEXR output; no sequencer strips in place of the render;
-    ``samples`` render samples if given
-    (Cycles ``samples``, EEVEE ``taa_render_samples``) and Cycles denoising
-    only if ``denoise``.  On exit, also on an exception, the passes that were
+    multilayer OpenEXR output; no sequencer strips in place of the render
+    and no compositing; ``samples`` render samples if given (Cycles
+    ``samples``, EEVEE ``taa_render_samples``); Cycles denoising only if
+    ``denoise``.  On exit, also on an exception, the passes that were
     off, the view layers' Use for Rendering, the film, the output format,
-    path, depth, codec and colour mode, the sequencer, the samples and
-    denoising are as the user had them.  Yields the view layer.
+    path, depth, codec and colour mode, the sequencer and compositor, the
+    samples and denoising are as the user had them.  Yields the view layer.
     """
     if samples is not None and samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
@@ -284,6 +284,9 @@ def temporary_pass_settings(
         saved.set(render, "film_transparent", True)
         saved.save(render, "filepath")
         saved.set(render, "use_sequencer", False)
+        # The passes come straight from the render: no compositor time, and no
+        # File Output nodes writing the user's files as a side effect.
+        saved.set(render, "use_compositing", False)
         if render.engine == "CYCLES":
             saved.set(scene.cycles, "use_denoising", bool(denoise))
             if samples is not None:

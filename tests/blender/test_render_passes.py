@@ -101,6 +101,7 @@ def render_settings(scene) -> dict:
         "filepath": render.filepath,
         "film_transparent": render.film_transparent,
         "use_sequencer": render.use_sequencer,
+        "use_compositing": render.use_compositing,
         "samples": scene.cycles.samples,
         "use_denoising": scene.cycles.use_denoising,
         "frame_current": scene.frame_current,
@@ -128,6 +129,7 @@ def set_user_settings(scene, file_format: str) -> None:
     render.filepath = "//renders/user_####"
     render.film_transparent = False
     render.use_sequencer = True
+    render.use_compositing = True
     scene.cycles.samples = 37
     scene.cycles.use_denoising = True
     layer = scene.view_layers[0]
@@ -370,6 +372,7 @@ def test_temporary_settings_apply_inside_and_revert_on_error():
             assert image.file_format == "OPEN_EXR_MULTILAYER" and image.color_depth == "32"
             assert image.color_mode == "RGBA" and image.exr_codec == "ZIP"
             assert scene.render.film_transparent and not scene.render.use_sequencer
+            assert not scene.render.use_compositing
             assert scene.cycles.samples == 3 and not scene.cycles.use_denoising
             assert all(getattr(layer, attribute) for attribute, _, _ in render_passes.PASSES)
             assert [view_layer.use for view_layer in scene.view_layers] == [True, False]
