@@ -418,7 +418,9 @@ def _save_render_result(scene, target: Path) -> None:
     """Save 'Render Result' with the current (multilayer EXR) settings, then add the matrices."""
     result = bpy.data.images.get("Render Result")
     if result is None or result.type != "RENDER_RESULT":
-        raise RenderSetupError("Nothing has been rendered yet: render a frame first (Render ▸ Render Image)")
+        raise RenderSetupError(
+            "Nothing has been rendered yet: render a frame first (Render ▸ Render Image)"
+        )
     if target.is_dir():
         raise RenderSetupError(f"Cannot write {target}: it is a folder; give a file name ending in .exr")
     world_to_camera, world_to_ndc = camera_matrices(scene)

@@ -197,7 +197,13 @@ def _make_linear(obj):
     action = obj.animation_data.action
     curves = getattr(action, "fcurves", None)
     if curves is None or len(curves) == 0:  # 5.x: layered actions
-        curves = [c for layer in action.layers for strip in layer.strips for bag in strip.channelbags for c in bag.fcurves]
+        curves = [
+            curve
+            for layer in action.layers
+            for strip in layer.strips
+            for bag in strip.channelbags
+            for curve in bag.fcurves
+        ]
     for curve in curves:
         for point in curve.keyframe_points:
             point.interpolation = "LINEAR"
@@ -224,7 +230,9 @@ def build_still_life():
     sphere.data.shade_smooth()
     # The poster stands behind them, facing the camera, texture upright:
     # local +X -> world +X (image right), local +Y -> world +Z (image up).
-    bpy.ops.mesh.primitive_plane_add(size=2.0, location=(0.0, 2.5, 2.4), rotation=(math.radians(90.0), 0.0, 0.0))
+    bpy.ops.mesh.primitive_plane_add(
+        size=2.0, location=(0.0, 2.5, 2.4), rotation=(math.radians(90.0), 0.0, 0.0)
+    )
     poster = finish_object(bpy.context.object, "Poster", textured_material("Poster", quadrant_image()), 5)
     poster.scale = (3.2, 2.2, 1.0)
     add_sun(scene, rotation_degrees=(40.0, 0.0, -35.0))

@@ -461,7 +461,8 @@ def orbit_position(frame: int) -> np.ndarray:
     """turntable.blend: the camera starts at (0, -6, 1.2) and turns 15 degrees a frame about Z."""
     angle = math.radians(15.0 * (frame - 1))
     x, y, z = 0.0, -6.0, 1.2
-    return np.array([x * math.cos(angle) - y * math.sin(angle), x * math.sin(angle) + y * math.cos(angle), z])
+    cos, sin = math.cos(angle), math.sin(angle)
+    return np.array([x * cos - y * sin, x * sin + y * cos, z])
 
 
 def camera_position(world_to_camera) -> np.ndarray:
@@ -491,7 +492,8 @@ def test_handler_saves_each_frame_of_an_animation(open_blend, out_dir):
     saved = []
 
     def save_passes(scene, *_):
-        saved.append(render_passes.save_render_result_passes(scene, out_dir / f"passes_{scene.frame_current:04d}.exr"))
+        path = out_dir / f"passes_{scene.frame_current:04d}.exr"
+        saved.append(render_passes.save_render_result_passes(scene, path))
 
     bpy.app.handlers.render_write.append(save_passes)
     try:
