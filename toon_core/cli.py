@@ -71,6 +71,8 @@ def add_style_arguments(parser: argparse.ArgumentParser) -> None:
         else:
             suffix = "" if len(owners) == len(PRESETS) else f" [{', '.join(owners)}]"
         help_text = spec.help.replace("%", "%%") + suffix
+        if spec.name == "normal_threshold":
+            help_text += " Or an angle: 37deg."
         if spec.kind == "bool":
             group.add_argument(flag, dest=spec.name, action=argparse.BooleanOptionalAction,
                                default=None, help=help_text)

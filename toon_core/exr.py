@@ -51,6 +51,7 @@ class ExrContents:
     channels: dict[str, np.ndarray]
     header: dict
     size: tuple[int, int]  # (width, height) of the first part
+    chunk_counts: list[int]  # chunks of each part, in file order
 
 
 def read_exr(path: str | os.PathLike, *, header_only: bool = False) -> ExrContents:
@@ -71,7 +72,9 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False) -> ExrConten
             channels: dict[str, np.ndarray] = {}
             header: dict = {}
             size = None
+            chunk_counts = []
             for part in exr.parts:
+                chunk_counts.append(int(part.header.get("chunkCount", 0)))
                 for key, value in part.header.items():
                     header.setdefault(key, value)
                 if size is None:
@@ -94,7 +97,7 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False) -> ExrConten
         raise PassError(
             f"{path}: cannot read it as OpenEXR (truncated or damaged file?): {error}"
         ) from None
-    return ExrContents(channels=channels, header=header, size=size or (0, 0))
+    return ExrContents(channels=channels, header=header, size=size or (0, 0), chunk_counts=chunk_counts)
 
 
 def blender_layers(channel_names) -> dict[str, dict[str, str]]:
@@ -290,29 +293,19 @@ def write_passes(
     return Path(path)
 
 
-_HEADER_KEYS_MANAGED_BY_OPENEXR = {"channels", "chunkCount", "name", "type", "dataWindow", "displayWindow"}
-
-
 def add_header_attributes(path: str | os.PathLike, attributes: dict) -> Path:
-    """Rewrite an EXR with extra header attributes (e.g. ``worldToCamera``) in every part.
+    """Set header attributes (e.g. ``worldToCamera``, 4x4 arrays or strings) in every part of an EXR.
 
-    Pixels, part names and the other attributes are kept.  The file is replaced
+    The pixels are not decoded: the chunks are copied byte for byte and only the
+    offset tables move (:mod:`toon_core.exr_header`).  The file is replaced
     atomically: on failure the original is untouched.
     """
-    import OpenEXR
+    from .exr_header import with_attributes
 
     path = Path(path)
-    read_exr(path, header_only=True)  # clear errors for missing / non-EXR files
-    with OpenEXR.File(str(path), separate_channels=True) as exr:
-        parts = []
-        for part in exr.parts:
-            header = {k: v for k, v in part.header.items() if k not in _HEADER_KEYS_MANAGED_BY_OPENEXR}
-            header["type"] = part.header.get("type", OpenEXR.scanlineimage)
-            header.update(attributes)
-            parts.append(OpenEXR.Part(header, dict(part.channels), name=part.header.get("name", "")))
-        with atomic_path(path) as temporary:
-            if len(parts) == 1 and not exr.parts[0].header.get("name"):
-                OpenEXR.File(parts[0].header, parts[0].channels).write(str(temporary))
-            else:
-                OpenEXR.File(parts).write(str(temporary))
+    contents = read_exr(path, header_only=True)  # clear errors for missing / non-EXR files
+    data = path.read_bytes()
+    edited = with_attributes(data, attributes, contents.chunk_counts)
+    with atomic_path(path) as temporary:
+        temporary.write_bytes(edited)
     return path

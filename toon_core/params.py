@@ -80,7 +80,7 @@ class StyleParams:
     normal_threshold: float = _param(
         0.8,
         "Inner line where the cosine between neighbouring normals falls below "
-        "this (0.8 is about 37 degrees).  Accepts an angle such as '37deg' on the command line.",
+        "this (0.8 is about 37 degrees).",
         minimum=-1.0,
         maximum=1.0,
     )

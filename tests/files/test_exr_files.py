@@ -123,12 +123,15 @@ def test_nan_and_inf_in_a_file_are_background(tmp_path, synthetic_still_life):
     assert np.isfinite(rgba).all() and np.all(rgba[:10] == 1.0)
 
 
-def test_adding_header_attributes_keeps_every_pixel(tmp_path, synthetic_still_life):
-    path = write_passes(tmp_path / "f.exr", synthetic_still_life)
+@pytest.mark.parametrize("layout", ["blender5", "blender4"])
+def test_adding_header_attributes_keeps_every_pixel(tmp_path, synthetic_still_life, layout):
+    path = write_passes(tmp_path / "f.exr", synthetic_still_life, layout=layout)
     before = read_exr(path).channels
+    add_header_attributes(path, {"worldToCamera": np.eye(4), "owner": "someone"})
     matrix = np.arange(16, dtype=np.float32).reshape(4, 4)
-    add_header_attributes(path, {"worldToCamera": matrix, "worldToNDC": matrix * 2})
+    add_header_attributes(path, {"worldToCamera": matrix, "worldToNDC": matrix * 2})  # replaces the first
     after = read_exr(path)
+    assert after.header["owner"] == "someone"
     assert list(after.channels) == list(before)
     assert all(np.array_equal(after.channels[k], v) for k, v in before.items())
     np.testing.assert_array_equal(after.header["worldToNDC"], matrix * 2)
