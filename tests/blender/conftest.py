@@ -1,7 +1,7 @@
 """Fixtures for the Blender tier: real renders through the ``bpy`` module.
 
-The whole folder is skipped (not collected) where ``bpy`` cannot be imported,
-e.g. a plain Python without the Blender wheel.
+Where ``bpy`` cannot be imported (a plain Python without the Blender wheel)
+the test files here are not imported: each shows up as one skipped test.
 """
 
 from __future__ import annotations
@@ -16,16 +16,36 @@ ROOT = Path(__file__).resolve().parents[2]
 BLEND_FILES = ROOT / "blend_files"
 
 HAVE_BPY = importlib.util.find_spec("bpy") is not None
-if not HAVE_BPY:
-    collect_ignore_glob = ["test_*.py"]
-elif str(ROOT) not in sys.path:
+NO_BPY = "bpy is not importable in this Python (pip install bpy, or use .venv-blender45)"
+if HAVE_BPY and str(ROOT) not in sys.path:
     # ``from blender_addon import render_passes`` works from a checkout.
     sys.path.insert(0, str(ROOT))
 
 
+class _SkippedModule(pytest.File):
+    """A test file of this folder, not imported (it needs bpy): one skipped item."""
+
+    def collect(self):
+        yield _Skipped.from_parent(self, name="needs_bpy")
+
+
+class _Skipped(pytest.Item):
+    def runtest(self):
+        pytest.skip(NO_BPY)
+
+    def reportinfo(self):
+        return self.path, None, f"{self.path.name}: {NO_BPY}"
+
+
+def pytest_pycollect_makemodule(module_path, parent):
+    if not HAVE_BPY:
+        return _SkippedModule.from_parent(parent, path=module_path)
+    return None
+
+
 def pytest_report_header(config):
     if not HAVE_BPY:
-        return "tests/blender: skipped, bpy is not importable in this Python"
+        return f"tests/blender: skipped, {NO_BPY}"
     import bpy
 
     return f"tests/blender: Blender {bpy.app.version_string}"
