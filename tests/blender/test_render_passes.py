@@ -223,6 +223,33 @@ def test_camera_matrices_follow_the_openexr_convention(marker_render):
     assert 0.0 < ndc[2] < 1.0
 
 
+@pytest.mark.parametrize(
+    "lens, size, pixel_aspect, sensor_fit, shift",
+    [
+        ("PERSP", (96, 64), (1.0, 1.0), "AUTO", (0.0, 0.0)),
+        ("PERSP", (48, 96), (1.0, 1.0), "AUTO", (0.1, -0.2)),  # portrait
+        ("PERSP", (96, 64), (2.0, 1.0), "VERTICAL", (0.0, 0.15)),
+        ("PERSP", (96, 64), (1.0, 1.5), "HORIZONTAL", (-0.1, 0.0)),
+        ("ORTHO", (64, 96), (1.0, 1.0), "AUTO", (0.05, 0.05)),
+    ],
+)
+def test_world_to_ndc_agrees_with_blenders_camera_view(lens, size, pixel_aspect, sensor_fit, shift):
+    scene, _ = build_marker_scene(size=size)
+    scene.render.pixel_aspect_x, scene.render.pixel_aspect_y = pixel_aspect
+    data = scene.camera.data
+    data.type, data.sensor_fit = lens, sensor_fit
+    data.shift_x, data.shift_y = shift
+    _, world_to_ndc = render_passes.camera_matrices(scene)
+    generator = np.random.default_rng(1)
+    for _ in range(20):
+        local = Vector((*generator.uniform(-2.0, 2.0, 2), -generator.uniform(1.0, 20.0)))
+        point = scene.camera.matrix_world @ local
+        ndc = to_ndc(np.array(point)[None], world_to_ndc)[0]
+        view = world_to_camera_view(scene, scene.camera, point)  # origin bottom-left
+        assert ndc[0] == pytest.approx(view.x, abs=1e-5)
+        assert ndc[1] == pytest.approx(1.0 - view.y, abs=1e-5)
+
+
 def test_world_to_ndc_puts_the_object_where_it_renders(marker_render):
     passes, _, facts = marker_render
     width, height = facts["size"]
