@@ -314,7 +314,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
     status = 0
     for path in args.files:
-        contents = read_exr(path)
+        contents = read_exr(path, header_only=True)
         width, height = contents.size
         print(f"{path}: {width}x{height}")
         layers = list(blender_layers(contents.channels))

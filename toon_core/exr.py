@@ -123,8 +123,7 @@ def blender_layers(channel_names) -> dict[str, dict[str, str]]:
 
 def describe_roles(contents: ExrContents, *, layer: str | None = None, pass_map=None) -> dict[str, list[str]]:
     """Role -> channel names that :func:`read_passes` would use (roles found only)."""
-    found, _, _ = _find_roles(contents, "", layer, pass_map)
-    return found
+    return _find_roles(contents, "", layer, pass_map)[0]
 
 
 def read_passes(
@@ -149,7 +148,8 @@ def read_passes(
     The file's ``worldToCamera`` attribute, when present, becomes ``world_to_camera``.
     """
     contents = read_exr(path)
-    found, arrays, layer_name = _find_roles(contents, str(path), layer, pass_map)
+    found, layer_name = _find_roles(contents, str(path), layer, pass_map)
+    arrays = _role_arrays(contents, found)
     missing = [role for role in REQUIRED_ROLES if role not in arrays]
     if missing:
         raise PassError(_missing_message(path, missing, contents, layer_name))
@@ -192,6 +192,11 @@ def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
             raise PassError(f"pass map: unknown role {role!r}; roles are {', '.join(_MAP_WIDTH)}")
         found[role] = _mapped_channels(path, role, name, names)
 
+    return found, layer_name
+
+
+def _role_arrays(contents: ExrContents, found: dict[str, list[str]]) -> dict[str, np.ndarray]:
+    """The pixels of each role found: one plane, or three stored channel by channel."""
     arrays = {}
     for role, channel_names in found.items():
         stack = [contents.channels[name] for name in channel_names]
@@ -201,7 +206,7 @@ def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
             arrays[role] = stack[0]
         else:  # channel by channel in memory, indexed as (H, W, 3)
             arrays[role] = np.moveaxis(np.stack(stack, axis=0), 0, -1)
-    return found, arrays, layer_name
+    return arrays
 
 
 _MAP_WIDTH = {"depth": 1, "normal": 3, "albedo": 3, "light": 3, "alpha": 1, "object_index": 1}

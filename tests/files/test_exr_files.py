@@ -6,7 +6,7 @@ import pytest
 
 import toon_core
 from toon_core import PassError
-from toon_core.exr import add_header_attributes, read_exr, write_passes
+from toon_core.exr import add_header_attributes, describe_roles, read_exr, write_passes
 from toon_core.image_io import read_png
 
 
@@ -26,6 +26,9 @@ def test_blender_layouts_round_trip(tmp_path, synthetic_still_life, layout, laye
     with OpenEXR.File(str(path), header_only=True) as exr:
         parts = len(exr.parts)
     assert parts == (1 if layout == "blender4" else 6)
+    roles = describe_roles(read_exr(path, header_only=True))  # what `toon-core info` shows, from headers alone
+    assert set(roles) == {"depth", "normal", "albedo", "light", "alpha", "object_index"}
+    assert roles["depth"] == [f"{layer}.Depth.Z"]
 
 
 def test_blender5_direct_and_indirect_light_are_added(tmp_path):
