@@ -103,8 +103,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     batch.add_argument(
         "--keep-passes", metavar="DIR",
-        help="also keep each frame's passes as DIR/passes_####.exr (re-stylise later without "
-        "rendering; with --skip-existing, kept passes are reused instead of rendering again)",
+        help="also keep each frame's passes as DIR/<blend name>_####.exr (re-stylise later "
+        "without rendering; with --skip-existing, kept passes of the same size are reused "
+        "instead of rendering again)",
     )
     batch.add_argument(
         "--skip-existing", action="store_true",
@@ -340,8 +341,16 @@ class Stylist:
 
             passes = toon_core.read_passes(job.passes)
             images = toon_core.stylize_many(passes, self._params)
-            for style, path in job.outputs.items():
-                toon_core.write_image(path, images[style], bit_depth=self._bit_depth)
+            written = []
+            try:
+                for style, path in job.outputs.items():
+                    written.append(toon_core.write_image(path, images[style], bit_depth=self._bit_depth))
+            except BaseException:
+                # A frame's images exist all together or not at all: --skip-existing redoes it.
+                for path in written:
+                    with contextlib.suppress(OSError):
+                        path.unlink()
+                raise
         except Exception as error:  # noqa: BLE001 - a failed frame must not stop the others
             self._tally.failed.append(job.frame)
             self._report.line(f"frame {job.frame:>5}  FAILED stylising: {_message(error)}")
@@ -496,6 +505,7 @@ def run(options: argparse.Namespace, *, blender_form: bool) -> int:
     for folder in sorted({p.parent for f in frames[:1] + frames[-1:] for p in _outputs(pattern, f, styles).values()}):
         _check_writable(folder, "images")
     keep = None
+    passes_stem = Path(blend).stem + ("" if scene.name == Path(blend).stem else f"_{scene.name}")
     if options.keep_passes is not None:
         keep = Path(_absolute(options.keep_passes, blend))
         _check_writable(keep, "passes")
@@ -521,13 +531,13 @@ def run(options: argparse.Namespace, *, blender_form: bool) -> int:
             label = _label(pattern, frame, styles)
             for path in outputs.values():
                 path.parent.mkdir(parents=True, exist_ok=True)
-            kept = keep / f"passes_{frame:04d}.exr" if keep is not None else None
+            kept = keep / f"{passes_stem}_{frame:04d}.exr" if keep is not None else None
             if options.skip_existing:
                 if all(p.is_file() for p in outputs.values()):
                     tally.skipped.append(frame)
                     reporter.line(f"frame {frame:>5}  skipped: its {len(outputs)} image(s) exist")
                     continue
-                if kept is not None and kept.is_file():
+                if kept is not None and _passes_fit(kept, width, height):
                     stylist.submit(FrameJob(frame, outputs, passes=kept, keep=kept, reused=True, label=label))
                     continue
             job = _render(render_passes, scene, view_layer, frame, outputs, kept, work, options, reporter, tally)
@@ -556,6 +566,18 @@ def run(options: argparse.Namespace, *, blender_form: bool) -> int:
     reporter.line(summary)
     reporter.close()
     return 1 if tally.failed else 0
+
+
+def _passes_fit(path: Path, width: int, height: int) -> bool:
+    """True if ``path`` is a complete passes EXR of this render's size (so it can be reused)."""
+    if not path.is_file():
+        return False
+    try:
+        from toon_core.exr import read_exr
+
+        return tuple(read_exr(path, header_only=True).size) == (width, height)
+    except Exception:  # noqa: BLE001 - unreadable: render the frame again
+        return False
 
 
 def _render(render_passes, scene, view_layer, frame, outputs, kept, work, options, reporter, tally) -> FrameJob:

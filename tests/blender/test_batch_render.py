@@ -186,7 +186,7 @@ def test_python_form_writes_every_style_with_its_properties(python_form_runs, sc
     ), "exactly the requested images, no temporary files left"
 
     for frame in frames:
-        passes = read_passes(folder / "passes" / f"passes_{frame:04d}.exr")
+        passes = read_passes(folder / "passes" / f"{scene}_{frame:04d}.exr")
         images = {s: read_png(folder / "img" / f"shot_{frame:04d}_{s}.png") for s in STYLES}
         for style, image in images.items():
             assert image.shape == (SIZE[1], SIZE[0], 4), style
@@ -276,16 +276,24 @@ def test_skip_existing_reruns_only_what_is_missing(tmp_path):
 
     (tmp_path / "t_0002_sketch.png").unlink()  # frame 2 incomplete: restylised from its kept passes
     (tmp_path / "t_0003_toon.png").unlink()
-    (tmp_path / "passes" / "passes_0003.exr").unlink()  # frame 3: no passes either, so rendered
+    (tmp_path / "passes" / "turntable_0003.exr").unlink()  # frame 3: no passes either, so rendered
     third = run_python_form(blend, *args, "--skip-existing")
     assert third.returncode == 0, explain(third)
     assert re.search(r"^frame\s+2\s+passes reused\s+stylise", third.stdout, re.M), third.stdout
     assert sorted(frame_lines(third)) == [3]
     assert "2 frame(s) written, 1 skipped" in third.stdout
     assert (tmp_path / "t_0002_sketch.png").is_file() and (tmp_path / "t_0003_toon.png").is_file()
-    assert (tmp_path / "passes" / "passes_0003.exr").is_file()
+    assert (tmp_path / "passes" / "turntable_0003.exr").is_file()
     assert stamps[tmp_path / "t_0001_toon.png"] == (tmp_path / "t_0001_toon.png").stat().st_mtime_ns
     assert not [p for p in tmp_path.rglob("*") if "partial" in p.name or p.name.startswith(".")]
+
+    # Kept passes of another size are not reused: the frame is rendered again at the new size.
+    (tmp_path / "t_0001_toon.png").unlink()
+    resized = [{"80": "64", "60": "50"}.get(a, a) for a in args]
+    fourth = run_python_form(blend, *resized, "--skip-existing")
+    assert fourth.returncode == 0, explain(fourth)
+    assert sorted(frame_lines(fourth)) == [1]
+    assert read_png(tmp_path / "t_0001_toon.png").shape[:2] == (50, 64)
 
 
 def test_frame_ranges_split_across_processes_share_nothing(tmp_path):
@@ -380,3 +388,23 @@ def test_a_read_only_output_folder_is_a_usage_error(tmp_path):
     locked.mkdir(mode=0o500)
     result = run_python_form(BLENDS / "turntable.blend", "--frames", "1", "-o", str(locked / "x_####.png"))
     assert result.returncode == 2 and "cannot write images to" in result.stderr, explain(result)
+
+
+def test_the_readme_batch_commands_parse():
+    """Every batch_render.py command line in the README is accepted as written."""
+    import shlex
+
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```(?:sh|bash|console)?\n(.*?)```", text, re.S)
+    commands = []
+    for block in blocks:
+        for command in block.replace("\\\n", " ").splitlines():
+            command = command.split("  #")[0].strip()
+            if "batch_render.py" in command and not command.startswith("make"):
+                commands.append(shlex.split(command))
+    if not commands:
+        pytest.skip("the README shows no batch_render.py command yet")
+    for words in commands:
+        argv = words[1:] if Path(words[0]).name.startswith("python") else words
+        options = batch_render.parse_options(argv)
+        assert options.blend and options.style_params
