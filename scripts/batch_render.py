@@ -487,6 +487,13 @@ def _outputs(pattern: str, frame: int, styles) -> dict[str, Path]:
 
 def run(options: argparse.Namespace, *, blender_form: bool) -> int:
     """Render every frame; returns the exit status."""
+    try:
+        import OpenEXR  # noqa: F401  (toon_core reads and writes the passes with it)
+    except ImportError:
+        raise UsageError(
+            f"the OpenEXR module is missing from this Python ({sys.executable}): install the Toon "
+            "extension in this Blender (it bundles OpenEXR) or run '<python> -m pip install OpenEXR'"
+        ) from None
     from blender_addon import render_passes
 
     scene, view_layer = _load_scene(options, blender_form)

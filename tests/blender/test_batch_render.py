@@ -408,3 +408,15 @@ def test_the_readme_batch_commands_parse():
         argv = words[1:] if Path(words[0]).name.startswith("python") else words
         options = batch_render.parse_options(argv)
         assert options.blend and options.style_params
+
+
+def test_engine_flag_renders_with_eevee(tmp_path):
+    result = run_python_form(
+        BLENDS / "suzanne.blend", "--engine", "eevee", "--samples", "2", "--resolution", "96", "72",
+        "--frames", "1", "--style", "toon,debug", "-o", str(tmp_path / "e_####_{style}.png"),
+    )
+    assert result.returncode == 0, explain(result)
+    assert re.search(r"BLENDER_EEVEE(_NEXT)?, 2 samples", result.stdout), result.stdout
+    debug = np.rint(read_png(tmp_path / "e_0001_debug.png")[..., :3] * 255)
+    assert debug.shape == (72, 96, 3)
+    assert np.all(debug == (255, 0, 0), axis=-1).sum() > 20
