@@ -133,7 +133,8 @@ def main(argv=None) -> int:
     frames = parse_frames(args.frames)
     resolution = tuple(args.resolution)
     print(f"bench_batch: {SCENE.name}, frames {args.frames} ({len(frames)}), "
-          f"{resolution[0]}x{resolution[1]}, {args.samples} samples, no denoising", flush=True)
+          f"{resolution[0]}x{resolution[1]}, {args.samples} samples, no denoising, "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}", flush=True)
     modes = {
         "passes only": lambda work: passes_only(frames, resolution, args.samples, work),
         "all four styles (overlapped)": lambda work: with_styles(frames, resolution, args.samples, work, serial=False),
@@ -166,6 +167,7 @@ def main(argv=None) -> int:
         cells = ("", "") if name == "passes only" else (
             f"{overheads[name]:+8.1f} %", f"{100 * (cpu / base_cpu - 1):+8.1f} %")
         print(f"{name:30s}{wall:9.2f}{cells[0]:>10s}{cpu:13.2f}{cells[1]:>10s}")
+    print(f"(load average now {os.getloadavg()[0]:.1f}: other work on the machine makes wall-clock figures noisy)")
     print(f"(stylising one frame alone, all four styles, read + stylise, no render running: {single:.2f} s)")
     overhead = overheads["all four styles (overlapped)"]
     verdict = "within" if overhead <= TARGET_OVERHEAD else "OVER"

@@ -420,3 +420,21 @@ def test_engine_flag_renders_with_eevee(tmp_path):
     debug = np.rint(read_png(tmp_path / "e_0001_debug.png")[..., :3] * 255)
     assert debug.shape == (72, 96, 3)
     assert np.all(debug == (255, 0, 0), axis=-1).sum() > 20
+
+
+def test_denoising_only_when_asked(tmp_path):
+    """Plain passes by default; --denoise smooths the render (Combined) of the same samples."""
+    from toon_core.exr import read_exr
+
+    roughness = {}
+    for flag in ("", "--denoise"):
+        folder = tmp_path / (flag.strip("-") or "plain")
+        result = run_python_form(
+            BLENDS / "suzanne.blend", "--frames", "1", "--resolution", "160", "120", "--samples", "1",
+            *([flag] if flag else []), "--keep-passes", str(folder), "-o", str(folder / "x_####.png"),
+        )
+        assert result.returncode == 0, explain(result)
+        channels = read_exr(folder / "suzanne_0001.exr").channels
+        red = np.asarray(channels[next(n for n in channels if n.endswith("Combined.R"))])
+        roughness[flag] = np.abs(np.diff(red, axis=1)).mean()
+    assert roughness["--denoise"] < roughness[""] / 2, roughness
