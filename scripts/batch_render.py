@@ -121,13 +121,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     render.add_argument(
         "--denoise", action="store_true",
-        help="denoise the render (off by default: the passes do not need it and it costs "
-        "several seconds a frame on a CPU)",
+        help="turn Cycles denoising on (off by default: it costs seconds a frame on a CPU and "
+        "changes only the Combined pass, not the light and geometry passes the styles read)",
     )
     size = render.add_mutually_exclusive_group()
     size.add_argument(
         "--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
-        help="render size in pixels (default: the scene's, at 100%%)",
+        help="render size in pixels, at 100%% (default: the scene's size and percentage)",
     )
     size.add_argument(
         "--percent", type=_positive_int, metavar="P",
@@ -257,9 +257,14 @@ class Reporter:
 
     def __init__(self, *, quiet_blender: bool) -> None:
         sys.stdout.flush()
-        self._quiet = quiet_blender
         self._lock = threading.Lock()
-        self._stream = os.fdopen(os.dup(sys.stdout.fileno()), "w", buffering=1) if quiet_blender else sys.stdout
+        self._stream = sys.stdout
+        try:
+            if quiet_blender:
+                self._stream = os.fdopen(os.dup(sys.stdout.fileno()), "w", buffering=1)
+        except (OSError, ValueError):  # io.UnsupportedOperation included: stdout is not a file
+            quiet_blender = False
+        self._quiet = quiet_blender
 
     def line(self, text: str) -> None:
         with self._lock:
