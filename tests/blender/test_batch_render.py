@@ -438,3 +438,42 @@ def test_denoising_only_when_asked(tmp_path):
         red = np.asarray(channels[next(n for n in channels if n.endswith("Combined.R"))])
         roughness[flag] = np.abs(np.diff(red, axis=1)).mean()
     assert roughness["--denoise"] < roughness[""] / 2, roughness
+
+
+# ----------------------------------------------------------------------------
+# make demo and its contact sheet
+
+
+def test_contact_sheet_places_each_picture_under_its_labels():
+    import make_gallery
+
+    colours = {"toon": (1, 0, 0), "debug": (0, 1, 0), "sketch": (0, 0, 1), "pen": (1, 1, 0)}
+    picture = {s: np.dstack([np.full((30, 40), c, np.float32) for c in rgb] + [np.ones((30, 40), np.float32)])
+               for s, rgb in colours.items()}
+    half = dict(picture)
+    half["pen"] = picture["pen"].copy()
+    half["pen"][..., 3] = 0.0  # transparent: shows white on the sheet
+    del half["sketch"]  # missing: a grey cell
+    sheet = make_gallery.contact_sheet({"one": picture, "two": half}, cell_width=80, scale=1)
+    assert sheet.shape[1] == max(make_gallery.text_mask(t, scale=1).shape[1] for t in ("one", "two")) + 16 + 4 * 88 + 8
+    centres = []
+    for row in range(2):
+        for column in range(4):
+            centres.append(sheet[7 + 16 + 8 + row * 68 + 30, sheet.shape[1] - 8 - (4 - column) * 88 + 40, :3])
+    expected = [colours[s] for s in colours] + [colours["toon"], colours["debug"], (0.8, 0.8, 0.8), (1, 1, 1)]
+    np.testing.assert_allclose(np.array(centres), np.array(expected, np.float32), atol=1e-6)
+    assert (sheet[:23, :, :3] < 0.5).any(), "column labels drawn in the header"
+    assert make_gallery.text_mask("AB", scale=2).shape == (14, 22)
+
+
+def test_demo_renders_every_scene_in_every_style_and_the_gallery(tmp_path):
+    result = subprocess.run([sys.executable, str(ROOT / "scripts" / "demo.py"), "--out", str(tmp_path), "--samples", "4"],
+                            capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert result.returncode == 0, explain(result)
+    for scene in SCENES:
+        for style in STYLES:
+            assert list((tmp_path / scene).glob(f"{scene}_*_{style}.png")), (scene, style)
+    assert len(list((tmp_path / "turntable").glob("*_toon.png"))) == 4
+    gallery = read_png(tmp_path / "gallery.png")
+    assert gallery.shape[0] > 3 * 180 and gallery.shape[1] > 4 * 240
+    assert str(tmp_path / "gallery.png") in result.stdout
