@@ -493,6 +493,14 @@ def _outputs(pattern: str, frame: int, styles) -> dict[str, Path]:
 def run(options: argparse.Namespace, *, blender_form: bool) -> int:
     """Render every frame; returns the exit status."""
     try:
+        import bpy  # noqa: F401
+    except ImportError:
+        raise UsageError(
+            f"this Python ({sys.executable}) has no bpy module: run the script with the Python that has "
+            "the bpy wheel (e.g. .venv/bin/python, see 'make demo') or through Blender: "
+            "blender -b SCENE.blend --python-exit-code 1 --python scripts/batch_render.py -- [options]"
+        ) from None
+    try:
         import OpenEXR  # noqa: F401  (toon_core reads and writes the passes with it)
     except ImportError:
         raise UsageError(
