@@ -360,6 +360,7 @@ def broken_blends(tmp_path_factory):
         ("unwritable", "cannot write images to"),
         ("unknown_style", "valid styles: toon, debug, sketch, pen"),
         ("frames_outside", "whose range is 1-24"),
+        ("view_layer", "no view layer 'Nope' in scene 'turntable'; view layers: ViewLayer"),
     ],
 )
 def test_bad_input_is_a_usage_error(broken_blends, tmp_path, form, case, expected):
@@ -374,6 +375,8 @@ def test_bad_input_is_a_usage_error(broken_blends, tmp_path, form, case, expecte
         args[args.index("toon,pen")] = "toon,watercolour"
     elif case == "frames_outside":
         args[1] = "20-30"
+    elif case == "view_layer":
+        args += ["--view-layer", "Nope"]
     run = run_python_form if form == "python" else run_blender_form
     result = run(blend, *args, "-o", str(output))
     assert result.returncode == 2, explain(result)
