@@ -11,6 +11,7 @@ import numpy as np
 from .colour import luminance, srgb_encode
 from .errors import PassError
 from .passes import Passes
+from .smoothing import masked_box_blur
 
 
 def resolve_shading(passes: Passes, shading: str) -> str:
@@ -40,14 +41,17 @@ def resolve_shading(passes: Passes, shading: str) -> str:
     return shading
 
 
-def shaded_colour(passes: Passes, shading: str) -> np.ndarray:
+def shaded_colour(passes: Passes, shading: str, *, light_smoothing: int = 0) -> np.ndarray:
     """(H, W, 3) linear colour lit by ``shading`` (scene, headlight or flat; not auto).
 
+    scene: albedo x the diffuse light, blurred over ``light_smoothing`` pixels
+    (foreground only) to hide render noise.
     headlight: albedo x max(0, n . v), with n in camera space and v the view axis,
     as the original shaders did.
     """
     if shading == "scene":
-        return passes.albedo * passes.light
+        light = masked_box_blur(passes.light, light_smoothing, passes.foreground)
+        return passes.albedo * light
     if shading == "headlight":
         facing = np.maximum(passes.camera_normals()[..., 2], 0.0)
         return passes.albedo * facing[..., None]

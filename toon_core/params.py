@@ -84,6 +84,13 @@ class StyleParams:
         minimum=-1.0,
         maximum=1.0,
     )
+    light_smoothing: int = _param(
+        4,
+        "Blur the diffuse light passes over this radius in pixels before shading, "
+        "to hide path-tracing noise (scene shading only; 0 turns it off).",
+        minimum=0,
+        maximum=16,
+    )
     normal_angle: InitVar[float | None] = None
 
     def __post_init__(self, normal_angle: float | None) -> None:

@@ -102,16 +102,17 @@ class _SharedWork:
             self._cache[key] = compute()
         return self._cache[key]
 
-    def shading(self, mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(linear shaded colour, its linear luminance, display intensity) for a shading mode."""
-        mode = resolve_shading(self.passes, mode)
+    def shading(self, params: StyleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(linear shaded colour, its linear luminance, display intensity) for a style's shading."""
+        mode = resolve_shading(self.passes, params.shading)
+        smoothing = params.light_smoothing if mode == "scene" else 0
 
         def compute():
-            colour = shaded_colour(self.passes, mode)
+            colour = shaded_colour(self.passes, mode, light_smoothing=smoothing)
             lum = luminance(colour)
             return colour, lum, srgb_encode(lum)
 
-        return self._get(("shading", mode), compute)
+        return self._get(("shading", mode, smoothing), compute)
 
     def outer(self, params: StyleParams) -> np.ndarray:
         key = ("outer", params.depth_threshold, params.depth_threshold_mode, params.line_width)
@@ -133,13 +134,13 @@ class _SharedWork:
 
     def toon_rgb(self, params: ToonParams) -> np.ndarray:
         """(h, w, 3) toon colour with its lines, over a white background."""
-        key = ("toon", params.shading, params.layers, params.colour_mode, params.outer_lines,
+        key = ("toon", params.shading, params.light_smoothing, params.layers, params.colour_mode, params.outer_lines,
                params.inner_lines, params.inner_line_darkness, params.debug,
                params.depth_threshold, params.depth_threshold_mode, params.normal_threshold,
                params.line_width)
 
         def compute():
-            shaded, lum, intensity = self.shading(params.shading)
+            shaded, lum, intensity = self.shading(params)
             rgb = toon_colour(shaded, intensity, self.passes.albedo, layers=params.layers,
                               colour_mode=params.colour_mode, shaded_luminance=lum)
             background = ~self.passes.foreground
@@ -174,7 +175,7 @@ def _render_crop(shared: _SharedWork, params: StyleParams, out: np.ndarray) -> N
             drawn = widen(ink, params.line_width)
         elif isinstance(params, PenParams):
             drawn = widen(pen_ink(
-                shared.shading(params.shading)[2],
+                shared.shading(params)[2],
                 passes.foreground,
                 layers=params.layers,
                 white_threshold=params.white_threshold,

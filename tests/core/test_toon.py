@@ -64,7 +64,7 @@ def test_scene_shading_quantises_albedo_times_light():
     light = np.zeros((2, 3, 3), np.float32)
     light[:, 0], light[:, 1], light[:, 2] = 0.0, 0.2, 1.0
     passes = flat_passes(np.full((2, 3), 2.0), albedo=np.ones((2, 3, 3), np.float32), light=light)
-    grey = toon_core.stylize(passes, "toon", inner_lines=False, outer_lines=False)[0, :, 0]
+    grey = toon_core.stylize(passes, "toon", inner_lines=False, outer_lines=False, light_smoothing=0)[0, :, 0]
     intensity = srgb_encode(np.float32([0.0, 0.2, 1.0]))
     assert grey == pytest.approx((np.clip(np.floor(intensity * 5), 0, 4) + 1) / 5, abs=1e-3)
 
@@ -113,3 +113,18 @@ def test_the_srgb_table_matches_the_formula():
     assert np.abs(srgb_encode(x) - srgb_encode_exact(x)).max() < 1e-4
     assert srgb_encode(np.float32([np.nan]))[0] == 0
     assert srgb_decode(srgb_encode_exact(x.clip(0, 1))) == pytest.approx(x.clip(0, 1), abs=1e-5)
+
+
+def test_light_smoothing_removes_per_pixel_noise_but_keeps_the_mean():
+    rng = np.random.default_rng(7)
+    light = np.clip(0.5 + rng.normal(0, 0.08, (40, 40)), 0, 1).astype(np.float32)
+    light = np.repeat(light[..., None], 3, axis=-1)
+    depth = np.full((40, 40), 3.0, np.float32)
+    depth[:, 30:] = 1e10  # background on the right: its zeros must not darken the edge
+    passes = flat_passes(depth, albedo=np.ones((40, 40, 3), np.float32), light=light)
+    noisy = toon_core.stylize(passes, "toon", layers=20, light_smoothing=0, outer_lines=False)[..., 0]
+    smooth = toon_core.stylize(passes, "toon", layers=20, light_smoothing=3, outer_lines=False)[..., 0]
+    fg = passes.foreground
+    assert len(np.unique(smooth[fg])) < len(np.unique(noisy[fg])) / 2
+    assert abs(smooth[fg].mean() - noisy[fg].mean()) < 0.02
+    assert smooth[:, 28:30].mean() == pytest.approx(smooth[:, 10:20].mean(), abs=0.05)  # no dark rim
