@@ -33,7 +33,7 @@ FRAME_LINE = re.compile(r"^frame\s+(\d+)\s+render\s+([\d.]+) s\s+stylise\s+([\d.
 sys.path.insert(0, str(ROOT / "scripts"))
 import batch_render  # noqa: E402  (argument parsing only; bpy is imported when rendering)
 
-from toon_core import read_passes  # noqa: E402
+from toon_core import PRESETS, read_passes  # noqa: E402
 from toon_core.colour import luminance, srgb_decode, srgb_encode  # noqa: E402
 from toon_core.image_io import read_png  # noqa: E402
 from toon_core.intensity import display_intensity, resolve_shading, shaded_colour  # noqa: E402
@@ -205,7 +205,8 @@ def test_python_form_writes_every_style_with_its_properties(python_form_runs, sc
 
         # toon: a few flat shades per material (object) off its lines, where the render has many
         index = np.rint(passes.object_index).astype(int)
-        lit = display_intensity(shaded_colour(passes, resolve_shading(passes, "auto")))
+        smoothing = PRESETS["pen"].light_smoothing  # the styles see the light passes smoothed
+        lit = display_intensity(shaded_colour(passes, resolve_shading(passes, "auto"), light_smoothing=smoothing))
         rendered = np.dstack([lit] * 3 + [np.ones_like(lit)])
         off_lines = passes.foreground & same
         checked = 0
@@ -398,7 +399,7 @@ def test_the_readme_batch_commands_parse():
     import shlex
 
     text = (ROOT / "README.md").read_text()
-    blocks = re.findall(r"```(?:sh|bash|console)?\n(.*?)```", text, re.S)
+    blocks = re.findall(r"^```(?:sh|bash|console)\n(.*?)^```$", text, re.S | re.M)
     commands = []
     for block in blocks:
         for command in block.replace("\\\n", " ").splitlines():
