@@ -6,6 +6,7 @@ import bpy
 import toon_core
 
 from . import pipeline, render_passes
+from .registration import register_classes, unregister_classes
 from .properties import style_params
 
 
@@ -71,13 +72,8 @@ classes = (TOON_OT_setup_passes, TOON_OT_render_stylized, TOON_OT_restylize)
 
 
 def register():
-    for cls in classes:
-        if cls.is_registered:
-            bpy.utils.unregister_class(cls)
-        bpy.utils.register_class(cls)
+    register_classes(classes)
 
 
 def unregister():
-    for cls in reversed(classes):
-        if cls.is_registered:
-            bpy.utils.unregister_class(cls)
+    unregister_classes(classes)

@@ -6,6 +6,7 @@ import bpy
 import toon_core
 
 from . import pipeline
+from .registration import register_classes, unregister_classes
 from .properties import params_group
 
 
@@ -42,13 +43,8 @@ classes = (TOON_PT_render,)
 
 
 def register():
-    for cls in classes:
-        if cls.is_registered:
-            bpy.utils.unregister_class(cls)
-        bpy.utils.register_class(cls)
+    register_classes(classes)
 
 
 def unregister():
-    for cls in reversed(classes):
-        if cls.is_registered:
-            bpy.utils.unregister_class(cls)
+    unregister_classes(classes)

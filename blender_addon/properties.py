@@ -15,6 +15,7 @@ import toon_core
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from . import pipeline
+from .registration import register_classes, unregister_classes
 
 
 def _restylize_on_change(self, context):
@@ -116,16 +117,11 @@ def style_params(settings) -> toon_core.StyleParams:
 
 
 def register():
-    for cls in classes:
-        if cls.is_registered:
-            bpy.utils.unregister_class(cls)
-        bpy.utils.register_class(cls)
+    register_classes(classes)
     bpy.types.Scene.toon = PointerProperty(type=classes[-1])
 
 
 def unregister():
     if hasattr(bpy.types.Scene, "toon"):
         del bpy.types.Scene.toon
-    for cls in reversed(classes):
-        if cls.is_registered:
-            bpy.utils.unregister_class(cls)
+    unregister_classes(classes)
