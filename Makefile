@@ -1,10 +1,13 @@
 # make demo : set everything up, render every sample scene in every style into out/
 # make test : set everything up, run the whole test suite (both supported Blenders)
-.PHONY: demo test test-core test-blender45 venv venv45 bench clean
+.PHONY: demo test venv venv45 bench clean print-pythons
 
 # Blender 5.2 LTS needs Python 3.13; Blender 4.5 LTS needs Python 3.11.
-PYTHON313 ?= $(shell command -v python3.13 2>/dev/null || ls -d $$HOME/.pyenv/versions/3.13*/bin/python3.13 2>/dev/null | tail -n 1)
-PYTHON311 ?= $(shell command -v python3.11 2>/dev/null || ls -d $$HOME/.pyenv/versions/3.11*/bin/python3.11 2>/dev/null | tail -n 1)
+# The first candidate that really runs that version (a pyenv shim may exist but fail).
+find_python = $(firstword $(foreach p,$(1) $(wildcard $(HOME)/.pyenv/versions/$(2)*/bin/$(1)),$(shell $(p) -c 'import sys; sys.exit(sys.version_info[:2] != ($(subst .,$(comma),$(2))))' >/dev/null 2>&1 && echo $(p))))
+comma := ,
+PYTHON313 ?= $(call find_python,python3.13,3.13)
+PYTHON311 ?= $(call find_python,python3.11,3.11)
 BPY_5 ?= bpy==5.2.3
 BPY_4 ?= bpy==4.5.*
 
@@ -41,3 +44,6 @@ bench: venv
 
 clean:
 	rm -rf $(VENV) $(VENV45) out dist build *.egg-info
+
+print-pythons:
+	@echo "PYTHON313=$(PYTHON313)"; echo "PYTHON311=$(PYTHON311)"
