@@ -12,8 +12,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .errors import ParameterError
 from .colour import luminance, srgb_encode
+from .errors import ParameterError
 from .intensity import resolve_shading, shaded_colour
 from .neighbours import widen
 from .outlines import inner_lines, outer_lines
