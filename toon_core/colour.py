@@ -36,26 +36,24 @@ def _clip_unit(x: np.ndarray) -> np.ndarray:
     return np.fmin(out, np.float32(1), out=out)
 
 
-def srgb_encode_exact(linear: np.ndarray) -> np.ndarray:
-    """Linear [0, 1] -> sRGB-encoded [0, 1] by the formula; clipped to [0, 1], NaN becomes 0."""
-    x = _clip_unit(linear)
-    low = x * np.float32(12.92)
-    high = np.float32(1.055) * np.power(x, np.float32(1 / 2.4)) - np.float32(0.055)
-    return np.where(x <= np.float32(0.0031308), low, high)
-
-
-_ENCODE_STEPS = 65535
-_ENCODE_TABLE = srgb_encode_exact(np.linspace(0, 1, _ENCODE_STEPS + 1, dtype=np.float64)).astype(np.float32)
-
-
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
     """Linear [0, 1] -> sRGB-encoded [0, 1]; clipped to [0, 1] first, NaN becomes 0.
 
-    A 65,536-entry table (nearest entry): within 1e-4 of the formula, under a
-    thirtieth of an 8-bit step, and several times faster than ``np.power``.
+    x^(1/2.4) is computed as sqrt(sqrt(x)) * cbrt(sqrt(x)) = x^(1/4 + 1/6):
+    exact to float32 rounding, and several times faster than ``np.power``.
     """
-    index = _clip_unit(linear) * np.float32(_ENCODE_STEPS) + np.float32(0.5)
-    return _ENCODE_TABLE[index.astype(np.uint16)]
+    x = _clip_unit(linear)
+    if x.ndim == 0:
+        return srgb_encode(x.reshape(1))[0]
+    root = np.sqrt(x)
+    power = np.cbrt(root)  # x^(1/6)
+    np.sqrt(root, out=root)  # x^(1/4)
+    power *= root  # x^(5/12) = x^(1/2.4)
+    power *= np.float32(1.055)
+    power -= np.float32(0.055)
+    np.multiply(x, np.float32(12.92), out=root)
+    np.copyto(power, root, where=x <= np.float32(0.0031308))
+    return power
 
 
 def srgb_decode(encoded: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ import numpy as np
 from .colour import luminance, srgb_encode
 from .errors import PassError
 from .passes import Passes
-from .smoothing import masked_box_blur
+from .smoothing import smooth_light
 
 
 def resolve_shading(passes: Passes, shading: str) -> str:
@@ -44,13 +44,13 @@ def resolve_shading(passes: Passes, shading: str) -> str:
 def shaded_colour(passes: Passes, shading: str, *, light_smoothing: int = 0) -> np.ndarray:
     """(H, W, 3) linear colour lit by ``shading`` (scene, headlight or flat; not auto).
 
-    scene: albedo x the diffuse light, blurred over ``light_smoothing`` pixels
-    (foreground only) to hide render noise.
+    scene: albedo x the diffuse light, its brightness blurred over
+    ``light_smoothing`` pixels (foreground only) to hide render noise.
     headlight: albedo x max(0, n . v), with n in camera space and v the view axis,
     as the original shaders did.
     """
     if shading == "scene":
-        light = masked_box_blur(passes.light, light_smoothing, passes.foreground)
+        light = smooth_light(passes.light, light_smoothing, passes.foreground)
         return passes.albedo * light
     if shading == "headlight":
         facing = np.maximum(passes.camera_normals()[..., 2], 0.0)

@@ -66,7 +66,7 @@ def _unexplained_step(step: np.ndarray, valid: np.ndarray, axis: int) -> np.ndar
     if step.shape[axis] > 1:
         deviation = np.abs(nb.second(step, axis) - nb.first(step, axis))
         pair_ok = nb.first(valid, axis) & nb.second(valid, axis)
-        deviation[~pair_ok] = np.inf
+        np.copyto(deviation, np.float32(np.inf), where=~pair_ok)
         np.minimum(nb.second(unexplained, axis), deviation, out=nb.second(unexplained, axis))
         np.minimum(nb.first(unexplained, axis), deviation, out=nb.first(unexplained, axis))
     return unexplained

@@ -1,13 +1,14 @@
 """Smoothing the diffuse light passes: path tracing leaves per-pixel noise in them.
 
 A box blur normalised by a mask (foreground only: the background's zeros do not
-darken the edges), built from cumulative sums so its cost does not depend on
-the radius.  Never wraps around the image borders.
+darken the edges).  Never wraps around the image borders.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .colour import luminance
 
 
 def masked_box_blur(image: np.ndarray, radius: int, mask: np.ndarray) -> np.ndarray:
@@ -21,31 +22,66 @@ def masked_box_blur(image: np.ndarray, radius: int, mask: np.ndarray) -> np.ndar
     """
     if radius <= 0:
         return image
-    weight = mask.astype(np.float32)
-    count = _box_sum(_box_sum(weight, radius, 0), radius, 1)
-    inverse = np.divide(np.float32(1), count, out=np.zeros_like(count), where=count > 0)
+    count_type = np.uint8 if (2 * radius + 1) ** 2 < 256 else np.uint16
+    count = _box_sum(_box_sum(mask.astype(count_type), radius, 0), radius, 1)
+    inverse = np.divide(np.float32(1), count, out=np.zeros(count.shape, np.float32), where=count > 0)
     keep = ~mask
-    channels = [image] if image.ndim == 2 else [image[..., c] for c in range(image.shape[-1])]
-    out = np.empty_like(image) if image.ndim == 2 else np.moveaxis(
-        np.empty((image.shape[-1],) + image.shape[:2], np.float32), 0, -1)
-    planes = [out] if image.ndim == 2 else [out[..., c] for c in range(image.shape[-1])]
-    for source, target in zip(channels, planes):
+    weight = mask.astype(np.float32)
+    if image.ndim == 2:
+        sources, out = [image], np.empty_like(image)
+        targets = [out]
+    else:
+        out = np.moveaxis(np.empty((image.shape[-1],) + image.shape[:2], np.float32), 0, -1)
+        sources = [image[..., c] for c in range(image.shape[-1])]
+        targets = [out[..., c] for c in range(image.shape[-1])]
+    for source, target in zip(sources, targets):
         blurred = _box_sum(_box_sum(source * weight, radius, 0), radius, 1)
         np.multiply(blurred, inverse, out=target)
         np.copyto(target, source, where=keep)
     return out
 
 
+def light_smoothing_ratio(light: np.ndarray, radius: int, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How much to scale each pixel's light so its luminance is box-blurred over ``radius`` pixels.
+
+    Path-tracing noise is mostly in the brightness; blurring the luminance alone
+    and rescaling each pixel's light to it keeps the light's colour, for a third
+    of the work of blurring every channel.
+
+    Returns (ratio, blurred luminance), both (H, W); where the light is black the
+    ratio is 0 and the blurred luminance says what grey light to use instead.
+    """
+    lum = luminance(light)
+    blurred = masked_box_blur(lum, radius, mask)
+    ratio = np.divide(blurred, lum, out=np.zeros_like(lum), where=lum > 0)
+    return ratio, blurred
+
+
+def smooth_light(light: np.ndarray, radius: int, mask: np.ndarray) -> np.ndarray:
+    """(H, W, 3) light with its luminance box-blurred over ``radius`` pixels (inside ``mask``)."""
+    if radius <= 0:
+        return light
+    ratio, blurred = light_smoothing_ratio(light, radius, mask)
+    out = np.moveaxis(np.empty((3,) + ratio.shape, np.float32), 0, -1)
+    for c in range(3):
+        np.multiply(light[..., c], ratio, out=out[..., c])
+    unlit = np.flatnonzero((ratio <= 0) & mask)
+    if unlit.size:  # no light reached these pixels: grey light at the blurred level
+        out.reshape(-1, 3)[unlit] = blurred.reshape(-1)[unlit][:, None]
+    return out
+
+
 def _box_sum(values: np.ndarray, radius: int, axis: int) -> np.ndarray:
-    """Sum over a window of 2r+1 along ``axis``, cut off (not wrapped) at the borders."""
+    """Sum over a window of 2r+1 along ``axis``, cut off (not wrapped) at the borders.
+
+    Shifted adds: for the small radii used here, faster than cumulative sums.
+    """
+    out = values.copy()
     length = values.shape[axis]
-    total = np.cumsum(values, axis=axis, dtype=np.float32)
-    upper = np.minimum(np.arange(length) + radius, length - 1)
-    lower = np.arange(length) - radius - 1
-    out = np.take(total, upper, axis=axis)
-    valid = lower >= 0
-    if valid.any():
-        index = [slice(None)] * values.ndim
-        index[axis] = np.flatnonzero(valid)
-        out[tuple(index)] -= np.take(total, lower[valid], axis=axis)
+    for shift in range(1, min(radius, length - 1) + 1):
+        later = [slice(None)] * values.ndim
+        earlier = [slice(None)] * values.ndim
+        later[axis], earlier[axis] = slice(shift, None), slice(None, -shift)
+        out[tuple(later)] += values[tuple(earlier)]
+        out[tuple(earlier)] += values[tuple(later)]
     return out

@@ -142,7 +142,8 @@ class _SharedWork:
         def compute():
             shaded, lum, intensity = self.shading(params)
             rgb = toon_colour(shaded, intensity, self.passes.albedo, layers=params.layers,
-                              colour_mode=params.colour_mode, shaded_luminance=lum)
+                              colour_mode=params.colour_mode, shaded_luminance=lum,
+                              foreground=self.passes.foreground)
             background = ~self.passes.foreground
             inner = self.inner(params) if params.inner_lines else None
             outer = self.outer(params) if params.outer_lines else None

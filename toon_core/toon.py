@@ -31,6 +31,7 @@ def toon_colour(
     layers: int,
     colour_mode: str = "value",
     shaded_luminance: np.ndarray | None = None,
+    foreground: np.ndarray | None = None,
 ) -> np.ndarray:
     """(H, W, 3) display-referred toon colour.
 
@@ -44,6 +45,8 @@ def toon_colour(
         the band's level, keeping its hue; ``channels`` quantises the sRGB R, G and
         B values separately into N levels each.
     shaded_luminance : (H, W) linear luminance of ``shaded``, if already known.
+    foreground : (H, W) bool, optional: where the colour matters (unlit background
+        pixels are then left black rather than given the albedo's hue).
     """
     out = planar(intensity.shape)
     if colour_mode == "channels":
@@ -51,12 +54,12 @@ def toon_colour(
             out[..., c] = band_level(srgb_encode(shaded[..., c]), layers)
         return out
     levels = srgb_decode((np.arange(layers, dtype=np.float32) + 1) / np.float32(layers))
-    target = levels[band_index(intensity, layers)]  # linear luminance each pixel must reach
+    target = np.take(levels, band_index(intensity, layers).astype(np.intp))  # linear luminance to reach
     lum = luminance(shaded) if shaded_luminance is None else shaded_luminance
     scale = np.divide(target, lum, out=np.zeros_like(lum), where=lum > 0)
     for c in range(3):
         out[..., c] = srgb_encode(shaded[..., c] * scale)
-    unlit = np.flatnonzero(lum <= 0)
+    unlit = np.flatnonzero(lum <= 0 if foreground is None else (lum <= 0) & foreground)
     if unlit.size:  # black in the shaded colour: take the hue from the albedo (black stays black)
         albedo_unlit = albedo.reshape(-1, 3)[unlit]
         albedo_lum = luminance(albedo_unlit)

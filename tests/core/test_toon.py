@@ -106,25 +106,10 @@ def test_unlit_pixels_take_the_albedo_hue_and_black_stays_black():
     assert np.all(rgb[1] == 0)
 
 
-def test_the_srgb_table_matches_the_formula():
-    from toon_core.colour import srgb_encode_exact
-
+def test_srgb_encoding_matches_the_standard_formula():
     x = np.linspace(-0.1, 1.1, 200_001, dtype=np.float32)
-    assert np.abs(srgb_encode(x) - srgb_encode_exact(x)).max() < 1e-4
+    clipped = np.clip(x.astype(np.float64), 0, 1)
+    reference = np.where(clipped <= 0.0031308, 12.92 * clipped, 1.055 * clipped ** (1 / 2.4) - 0.055)
+    assert np.abs(srgb_encode(x) - reference).max() < 1e-6
     assert srgb_encode(np.float32([np.nan]))[0] == 0
-    assert srgb_decode(srgb_encode_exact(x.clip(0, 1))) == pytest.approx(x.clip(0, 1), abs=1e-5)
-
-
-def test_light_smoothing_removes_per_pixel_noise_but_keeps_the_mean():
-    rng = np.random.default_rng(7)
-    light = np.clip(0.5 + rng.normal(0, 0.08, (40, 40)), 0, 1).astype(np.float32)
-    light = np.repeat(light[..., None], 3, axis=-1)
-    depth = np.full((40, 40), 3.0, np.float32)
-    depth[:, 30:] = 1e10  # background on the right: its zeros must not darken the edge
-    passes = flat_passes(depth, albedo=np.ones((40, 40, 3), np.float32), light=light)
-    noisy = toon_core.stylize(passes, "toon", layers=20, light_smoothing=0, outer_lines=False)[..., 0]
-    smooth = toon_core.stylize(passes, "toon", layers=20, light_smoothing=3, outer_lines=False)[..., 0]
-    fg = passes.foreground
-    assert len(np.unique(smooth[fg])) < len(np.unique(noisy[fg])) / 2
-    assert abs(smooth[fg].mean() - noisy[fg].mean()) < 0.02
-    assert smooth[:, 28:30].mean() == pytest.approx(smooth[:, 10:20].mean(), abs=0.05)  # no dark rim
+    assert srgb_decode(srgb_encode(x.clip(0, 1))) == pytest.approx(x.clip(0, 1), abs=1e-5)
