@@ -6,12 +6,14 @@ scale an artist sees, so band edges and thresholds look evenly spaced.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .colour import luminance, srgb_encode
 from .errors import PassError
 from .passes import Passes
-from .smoothing import smooth_light
+from .smoothing import light_smoothing_ratio
 
 
 def resolve_shading(passes: Passes, shading: str) -> str:
@@ -41,25 +43,46 @@ def resolve_shading(passes: Passes, shading: str) -> str:
     return shading
 
 
-def shaded_colour(passes: Passes, shading: str, *, light_smoothing: int = 0) -> np.ndarray:
-    """(H, W, 3) linear colour lit by ``shading`` (scene, headlight or flat; not auto).
+@dataclass(frozen=True)
+class Shading:
+    """A frame lit by one shading mode.
 
-    scene: albedo x the diffuse light, its brightness blurred over
-    ``light_smoothing`` pixels (foreground only) to hide render noise.
+    colour : (H, W, 3) linear lit colour (albedo x light); its hue is what toon keeps.
+    colour_luminance : (H, W) linear luminance of ``colour``.
+    intensity : (H, W) display intensity in [0, 1] that the styles quantise, after
+        light smoothing.
+    """
+
+    colour: np.ndarray
+    colour_luminance: np.ndarray
+    intensity: np.ndarray
+
+
+def shade(passes: Passes, shading: str, *, light_smoothing: int = 0) -> Shading:
+    """Light the passes with ``shading`` (scene, headlight or flat; not auto).
+
+    scene: albedo x the diffuse light; the light's brightness is box-blurred over
+    ``light_smoothing`` pixels (foreground only) to hide render noise, which
+    changes the intensity but not the hue.
     headlight: albedo x max(0, n . v), with n in camera space and v the view axis,
     as the original shaders did.
+    flat: albedo alone.
     """
     if shading == "scene":
-        light = smooth_light(passes.light, light_smoothing, passes.foreground)
-        return passes.albedo * light
-    if shading == "headlight":
-        facing = np.maximum(passes.camera_normals()[..., 2], 0.0)
-        return passes.albedo * facing[..., None]
-    if shading == "flat":
-        return passes.albedo
-    raise ValueError(f"unresolved shading mode {shading!r}")
-
-
-def display_intensity(linear_rgb: np.ndarray) -> np.ndarray:
-    """(H, W, 3) linear colour -> (H, W) sRGB-encoded luminance in [0, 1]."""
-    return srgb_encode(luminance(linear_rgb))
+        colour = passes.albedo * passes.light
+    elif shading == "headlight":
+        facing = np.maximum(passes.camera_normals()[..., 2], np.float32(0))
+        colour = passes.albedo * facing[..., None]
+    elif shading == "flat":
+        colour = passes.albedo
+    else:
+        raise ValueError(f"unresolved shading mode {shading!r}")
+    lum = luminance(colour)
+    lit = lum
+    if shading == "scene" and light_smoothing > 0:
+        ratio, blurred_light = light_smoothing_ratio(passes.light, light_smoothing, passes.foreground)
+        lit = lum * ratio
+        unlit = np.flatnonzero((ratio <= 0) & passes.foreground)
+        if unlit.size:  # no light sampled here: grey light at the blurred level
+            lit.reshape(-1)[unlit] = luminance(passes.albedo.reshape(-1, 3)[unlit]) * blurred_light.reshape(-1)[unlit]
+    return Shading(colour=colour, colour_luminance=lum, intensity=srgb_encode(lit))

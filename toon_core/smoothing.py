@@ -26,7 +26,6 @@ def masked_box_blur(image: np.ndarray, radius: int, mask: np.ndarray) -> np.ndar
     count = _box_sum(_box_sum(mask.astype(count_type), radius, 0), radius, 1)
     inverse = np.divide(np.float32(1), count, out=np.zeros(count.shape, np.float32), where=count > 0)
     keep = ~mask
-    weight = mask.astype(np.float32)
     if image.ndim == 2:
         sources, out = [image], np.empty_like(image)
         targets = [out]
@@ -35,7 +34,7 @@ def masked_box_blur(image: np.ndarray, radius: int, mask: np.ndarray) -> np.ndar
         sources = [image[..., c] for c in range(image.shape[-1])]
         targets = [out[..., c] for c in range(image.shape[-1])]
     for source, target in zip(sources, targets):
-        blurred = _box_sum(_box_sum(source * weight, radius, 0), radius, 1)
+        blurred = _box_sum(_box_sum(np.multiply(source, mask, dtype=np.float32), radius, 0), radius, 1)
         np.multiply(blurred, inverse, out=target)
         np.copyto(target, source, where=keep)
     return out
@@ -57,31 +56,32 @@ def light_smoothing_ratio(light: np.ndarray, radius: int, mask: np.ndarray) -> t
     return ratio, blurred
 
 
-def smooth_light(light: np.ndarray, radius: int, mask: np.ndarray) -> np.ndarray:
-    """(H, W, 3) light with its luminance box-blurred over ``radius`` pixels (inside ``mask``)."""
-    if radius <= 0:
-        return light
-    ratio, blurred = light_smoothing_ratio(light, radius, mask)
-    out = np.moveaxis(np.empty((3,) + ratio.shape, np.float32), 0, -1)
-    for c in range(3):
-        np.multiply(light[..., c], ratio, out=out[..., c])
-    unlit = np.flatnonzero((ratio <= 0) & mask)
-    if unlit.size:  # no light reached these pixels: grey light at the blurred level
-        out.reshape(-1, 3)[unlit] = blurred.reshape(-1)[unlit][:, None]
-    return out
-
-
 def _box_sum(values: np.ndarray, radius: int, axis: int) -> np.ndarray:
     """Sum over a window of 2r+1 along ``axis``, cut off (not wrapped) at the borders.
 
-    Shifted adds: for the small radii used here, faster than cumulative sums.
+    Shifted adds, except for floats along rows (axis 1), where a running sum
+    beats unaligned shifted adds.
     """
-    out = values.copy()
     length = values.shape[axis]
-    for shift in range(1, min(radius, length - 1) + 1):
-        later = [slice(None)] * values.ndim
-        earlier = [slice(None)] * values.ndim
-        later[axis], earlier[axis] = slice(shift, None), slice(None, -shift)
-        out[tuple(later)] += values[tuple(earlier)]
-        out[tuple(earlier)] += values[tuple(later)]
+    radius = min(radius, length - 1)
+    if axis == 0 or values.dtype.kind != "f":
+        out = values.copy()
+        view = out if axis == 0 else out.T
+        source = values if axis == 0 else values.T
+        for shift in range(1, radius + 1):
+            view[shift:] += source[:-shift]
+            view[:-shift] += source[shift:]
+        return out
+    total = np.cumsum(values, axis=1)
+    out = np.empty_like(total)
+    # out[i] = total[min(i + r, n - 1)] - total[i - r - 1], the second term only when i > r
+    head = min(radius + 1, length)  # i <= r: nothing to subtract
+    for i in range(head):
+        out[:, i] = total[:, min(i + radius, length - 1)]
+    middle_end = length - radius  # i < n - r: the window's upper end is inside the row
+    if middle_end > head:
+        np.subtract(total[:, head + radius:middle_end + radius], total[:, :middle_end - head],
+                    out=out[:, head:middle_end])
+    for i in range(max(middle_end, head), length):
+        out[:, i] = total[:, length - 1] - total[:, i - radius - 1]
     return out

@@ -12,9 +12,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .colour import luminance, srgb_encode
 from .errors import ParameterError
-from .intensity import resolve_shading, shaded_colour
+from .intensity import Shading, resolve_shading, shade
 from .neighbours import widen
 from .outlines import inner_lines, outer_lines
 from .params import PenParams, SketchParams, StyleParams, ToonParams, preset
@@ -102,17 +101,12 @@ class _SharedWork:
             self._cache[key] = compute()
         return self._cache[key]
 
-    def shading(self, params: StyleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(linear shaded colour, its linear luminance, display intensity) for a style's shading."""
+    def shading(self, params: StyleParams) -> Shading:
+        """The frame lit by a style's shading mode (light smoothing applies to scene shading)."""
         mode = resolve_shading(self.passes, params.shading)
         smoothing = params.light_smoothing if mode == "scene" else 0
-
-        def compute():
-            colour = shaded_colour(self.passes, mode, light_smoothing=smoothing)
-            lum = luminance(colour)
-            return colour, lum, srgb_encode(lum)
-
-        return self._get(("shading", mode, smoothing), compute)
+        return self._get(("shading", mode, smoothing),
+                         lambda: shade(self.passes, mode, light_smoothing=smoothing))
 
     def outer(self, params: StyleParams) -> np.ndarray:
         key = ("outer", params.depth_threshold, params.depth_threshold_mode, params.line_width)
@@ -140,9 +134,9 @@ class _SharedWork:
                params.line_width)
 
         def compute():
-            shaded, lum, intensity = self.shading(params)
-            rgb = toon_colour(shaded, intensity, self.passes.albedo, layers=params.layers,
-                              colour_mode=params.colour_mode, shaded_luminance=lum,
+            lit = self.shading(params)
+            rgb = toon_colour(lit.colour, lit.intensity, self.passes.albedo, layers=params.layers,
+                              colour_mode=params.colour_mode, shaded_luminance=lit.colour_luminance,
                               foreground=self.passes.foreground)
             background = ~self.passes.foreground
             inner = self.inner(params) if params.inner_lines else None
@@ -166,17 +160,20 @@ def _render_crop(shared: _SharedWork, params: StyleParams, out: np.ndarray) -> N
     """Draw the style into every pixel of ``out``, the (h, w, 4) canvas over the cropped passes."""
     passes = shared.passes
     if isinstance(params, ToonParams) and not isinstance(params, SketchParams):
-        drawn = passes.foreground | _lines(shared, params)
         colour = shared.toon_rgb(params)  # white on the background already
         for c in range(3):
             out[..., c] = colour[..., c]
+        if not params.transparent:
+            out[..., 3] = 1.0
+            return
+        drawn = passes.foreground | _lines(shared, params)
     else:
         if isinstance(params, SketchParams):
             ink = colour_change_ink(shared.toon_rgb(params), threshold=params.threshold)
             drawn = widen(ink, params.line_width)
         elif isinstance(params, PenParams):
             drawn = widen(pen_ink(
-                shared.shading(params)[2],
+                shared.shading(params).intensity,
                 passes.foreground,
                 layers=params.layers,
                 white_threshold=params.white_threshold,

@@ -36,7 +36,7 @@ import batch_render  # noqa: E402  (argument parsing only; bpy is imported when 
 from toon_core import PRESETS, read_passes  # noqa: E402
 from toon_core.colour import luminance, srgb_decode, srgb_encode  # noqa: E402
 from toon_core.image_io import read_png  # noqa: E402
-from toon_core.intensity import display_intensity, resolve_shading, shaded_colour  # noqa: E402
+from toon_core.intensity import resolve_shading, shade  # noqa: E402
 
 # What `blender -b BLEND --python-exit-code 1 --python SCRIPT -- ARGS` does: Blender
 # loads BLEND, then runs SCRIPT as __main__ with its own command line in sys.argv.
@@ -206,7 +206,7 @@ def test_python_form_writes_every_style_with_its_properties(python_form_runs, sc
         # toon: a few flat shades per material (object) off its lines, where the render has many
         index = np.rint(passes.object_index).astype(int)
         smoothing = PRESETS["pen"].light_smoothing  # the styles see the light passes smoothed
-        lit = display_intensity(shaded_colour(passes, resolve_shading(passes, "auto"), light_smoothing=smoothing))
+        lit = shade(passes, resolve_shading(passes, "auto"), light_smoothing=smoothing).intensity
         rendered = np.dstack([lit] * 3 + [np.ones_like(lit)])
         off_lines = passes.foreground & same
         checked = 0

@@ -27,3 +27,18 @@ def test_colour_images_blur_per_channel_and_radius_zero_is_identity():
     blurred = masked_box_blur(image, 1, mask)
     assert blurred[2, 2].tolist() == [1, 2, 3] and blurred[0, 0].tolist() == [0, 0, 0]
     assert masked_box_blur(image, 0, mask) is image
+
+
+def test_box_sums_match_direct_sums_for_every_small_size_and_radius():
+    from toon_core.smoothing import _box_sum
+
+    rng = np.random.default_rng(0)
+    for length in range(1, 14):
+        for radius in range(0, 8):
+            values = rng.random((3, length)).astype(np.float32)
+            expected = np.array([[row[max(0, i - radius):i + radius + 1].sum() for i in range(length)] for row in values])
+            np.testing.assert_allclose(_box_sum(values, radius, 1), expected, atol=1e-5)  # running sums
+            np.testing.assert_allclose(_box_sum(values.T.copy(), radius, 0), expected.T, atol=1e-5)  # shifts
+            counts = (values > 0.5).astype(np.uint8)
+            expected_counts = [[row[max(0, i - radius):i + radius + 1].sum() for i in range(length)] for row in counts]
+            assert _box_sum(counts, radius, 1).tolist() == expected_counts
