@@ -36,11 +36,12 @@ def _clip_unit(x: np.ndarray) -> np.ndarray:
     return np.fmin(out, np.float32(1), out=out)
 
 
-def srgb_encode(linear: np.ndarray) -> np.ndarray:
+def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """Linear [0, 1] -> sRGB-encoded [0, 1]; clipped to [0, 1] first, NaN becomes 0.
 
     x^(1/2.4) is computed as sqrt(sqrt(x)) * cbrt(sqrt(x)) = x^(1/4 + 1/6):
     exact to float32 rounding, and several times faster than ``np.power``.
+    ``out``, if given, receives the result (it may be a strided view).
     """
     x = _clip_unit(linear)
     if x.ndim == 0:
@@ -50,10 +51,10 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     np.sqrt(root, out=root)  # x^(1/4)
     power *= root  # x^(5/12) = x^(1/2.4)
     power *= np.float32(1.055)
-    power -= np.float32(0.055)
+    result = np.subtract(power, np.float32(0.055), out=power if out is None else out)
     np.multiply(x, np.float32(12.92), out=root)
-    np.copyto(power, root, where=x <= np.float32(0.0031308))
-    return power
+    np.copyto(result, root, where=x <= np.float32(0.0031308))
+    return result
 
 
 def srgb_decode(encoded: np.ndarray) -> np.ndarray:

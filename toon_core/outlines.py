@@ -37,15 +37,15 @@ def outer_lines(
         values = np.divide(np.float32(1), depth, out=np.zeros_like(depth), where=foreground)
     else:
         values = np.where(foreground, depth, np.float32(0))
+    scaled = values * np.float32(threshold) if mode == "relative" else None
     pairs = {}
     for axis in nb.AXES:
         fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
         both = fg_a & fg_b
         step = nb.second(values, axis) - nb.first(values, axis)
         unexplained = _unexplained_step(step, both, axis)
-        if mode == "relative":
-            limit = np.minimum(nb.first(values, axis), nb.second(values, axis))
-            limit *= np.float32(threshold)
+        if mode == "relative":  # threshold x the smaller inverse depth of the pair
+            limit = np.minimum(nb.first(scaled, axis), nb.second(scaled, axis))
         else:
             limit = np.float32(threshold)
         edge = np.greater(unexplained, limit, out=np.zeros_like(both), where=both)

@@ -34,8 +34,9 @@ def masked_box_blur(image: np.ndarray, radius: int, mask: np.ndarray) -> np.ndar
         sources = [image[..., c] for c in range(image.shape[-1])]
         targets = [out[..., c] for c in range(image.shape[-1])]
     for source, target in zip(sources, targets):
-        blurred = _box_sum(_box_sum(np.multiply(source, mask, dtype=np.float32), radius, 0), radius, 1)
-        np.multiply(blurred, inverse, out=target)
+        np.multiply(source, mask, out=target)
+        _box_sum(_box_sum(target, radius, 0), radius, 1, out=target)
+        target *= inverse
         np.copyto(target, source, where=keep)
     return out
 
@@ -56,32 +57,32 @@ def light_smoothing_ratio(light: np.ndarray, radius: int, mask: np.ndarray) -> t
     return ratio, blurred
 
 
-def _box_sum(values: np.ndarray, radius: int, axis: int) -> np.ndarray:
+def _box_sum(values: np.ndarray, radius: int, axis: int, *, out: np.ndarray | None = None) -> np.ndarray:
     """Sum over a window of 2r+1 along ``axis``, cut off (not wrapped) at the borders.
 
     Shifted adds, except for floats along rows (axis 1), where a running sum
-    beats unaligned shifted adds.
+    beats unaligned shifted adds.  ``out`` may be ``values`` itself only along rows.
     """
     length = values.shape[axis]
     radius = min(radius, length - 1)
     if axis == 0 or values.dtype.kind != "f":
-        out = values.copy()
-        view = out if axis == 0 else out.T
+        result = values.copy() if out is None else np.copyto(out, values) or out
+        view = result if axis == 0 else result.T
         source = values if axis == 0 else values.T
         for shift in range(1, radius + 1):
             view[shift:] += source[:-shift]
             view[:-shift] += source[shift:]
-        return out
+        return result
     total = np.cumsum(values, axis=1)
-    out = np.empty_like(total)
-    # out[i] = total[min(i + r, n - 1)] - total[i - r - 1], the second term only when i > r
+    result = np.empty_like(total) if out is None else out
+    # result[i] = total[min(i + r, n - 1)] - total[i - r - 1], the second term only when i > r
     head = min(radius + 1, length)  # i <= r: nothing to subtract
     for i in range(head):
-        out[:, i] = total[:, min(i + radius, length - 1)]
+        result[:, i] = total[:, min(i + radius, length - 1)]
     middle_end = length - radius  # i < n - r: the window's upper end is inside the row
     if middle_end > head:
         np.subtract(total[:, head + radius:middle_end + radius], total[:, :middle_end - head],
-                    out=out[:, head:middle_end])
+                    out=result[:, head:middle_end])
     for i in range(max(middle_end, head), length):
-        out[:, i] = total[:, length - 1] - total[:, i - radius - 1]
-    return out
+        result[:, i] = total[:, length - 1] - total[:, i - radius - 1]
+    return result

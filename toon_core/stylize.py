@@ -12,6 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .colour import planar
 from .errors import ParameterError
 from .intensity import Shading, resolve_shading, shade
 from .neighbours import widen
@@ -126,50 +127,41 @@ class _SharedWork:
             threshold=params.normal_threshold,
         ), params.line_width))
 
-    def toon_rgb(self, params: ToonParams) -> np.ndarray:
-        """(h, w, 3) toon colour with its lines, over a white background."""
-        key = ("toon", params.shading, params.light_smoothing, params.layers, params.colour_mode, params.outer_lines,
-               params.inner_lines, params.inner_line_darkness, params.debug,
-               params.depth_threshold, params.depth_threshold_mode, params.normal_threshold,
-               params.line_width)
-
-        def compute():
-            lit = self.shading(params)
-            rgb = toon_colour(lit.colour, lit.intensity, self.passes.albedo, layers=params.layers,
-                              colour_mode=params.colour_mode, shaded_luminance=lit.colour_luminance,
-                              foreground=self.passes.foreground)
-            background = ~self.passes.foreground
-            inner = self.inner(params) if params.inner_lines else None
-            outer = self.outer(params) if params.outer_lines else None
-            for c in range(3):
-                channel = rgb[..., c]
-                np.copyto(channel, WHITE, where=background)
-                if inner is not None:
-                    if params.debug:
-                        np.copyto(channel, GREEN[c], where=inner)
-                    else:
-                        np.multiply(channel, np.float32(params.inner_line_darkness), out=channel, where=inner)
-                if outer is not None:
-                    np.copyto(channel, RED[c] if params.debug else np.float32(0), where=outer)
-            return rgb
-
-        return self._get(key, compute)
+    def paint_toon(self, params: ToonParams, out: np.ndarray) -> np.ndarray:
+        """Paint the toon colour with its lines, over white, into ``out`` (h, w, 3)."""
+        lit = self.shading(params)
+        rgb = toon_colour(lit.colour, lit.intensity, self.passes.albedo, layers=params.layers,
+                          colour_mode=params.colour_mode, shaded_luminance=lit.colour_luminance,
+                          foreground=self.passes.foreground, out=out)
+        background = ~self.passes.foreground
+        inner = self.inner(params) if params.inner_lines else None
+        outer = self.outer(params) if params.outer_lines else None
+        for c in range(3):
+            channel = rgb[..., c]
+            np.copyto(channel, WHITE, where=background)
+            if inner is not None:
+                if params.debug:
+                    np.copyto(channel, GREEN[c], where=inner)
+                else:
+                    np.multiply(channel, np.float32(params.inner_line_darkness), out=channel, where=inner)
+            if outer is not None:
+                np.copyto(channel, RED[c] if params.debug else np.float32(0), where=outer)
+        return rgb
 
 
 def _render_crop(shared: _SharedWork, params: StyleParams, out: np.ndarray) -> None:
     """Draw the style into every pixel of ``out``, the (h, w, 4) canvas over the cropped passes."""
     passes = shared.passes
     if isinstance(params, ToonParams) and not isinstance(params, SketchParams):
-        colour = shared.toon_rgb(params)  # white on the background already
-        for c in range(3):
-            out[..., c] = colour[..., c]
+        shared.paint_toon(params, out[..., :3])
         if not params.transparent:
             out[..., 3] = 1.0
             return
         drawn = passes.foreground | _lines(shared, params)
     else:
         if isinstance(params, SketchParams):
-            ink = colour_change_ink(shared.toon_rgb(params), threshold=params.threshold)
+            toon = shared.paint_toon(params, planar(passes.shape))
+            ink = colour_change_ink(toon, threshold=params.threshold)
             drawn = widen(ink, params.line_width)
         elif isinstance(params, PenParams):
             drawn = widen(pen_ink(

@@ -32,6 +32,7 @@ def toon_colour(
     colour_mode: str = "value",
     shaded_luminance: np.ndarray | None = None,
     foreground: np.ndarray | None = None,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """(H, W, 3) display-referred toon colour.
 
@@ -47,8 +48,10 @@ def toon_colour(
     shaded_luminance : (H, W) linear luminance of ``shaded``, if already known.
     foreground : (H, W) bool, optional: where the colour matters (unlit background
         pixels are then left black rather than given the albedo's hue).
+    out : (H, W, 3) array to write into (a view of a larger picture is fine).
     """
-    out = planar(intensity.shape)
+    if out is None:
+        out = planar(intensity.shape)
     if colour_mode == "channels":
         for c in range(3):
             out[..., c] = band_level(srgb_encode(shaded[..., c]), layers)
@@ -58,12 +61,12 @@ def toon_colour(
     lum = luminance(shaded) if shaded_luminance is None else shaded_luminance
     scale = np.divide(target, lum, out=np.zeros_like(lum), where=lum > 0)
     for c in range(3):
-        out[..., c] = srgb_encode(shaded[..., c] * scale)
+        srgb_encode(shaded[..., c] * scale, out=out[..., c])
     unlit = np.flatnonzero(lum <= 0 if foreground is None else (lum <= 0) & foreground)
     if unlit.size:  # black in the shaded colour: take the hue from the albedo (black stays black)
         albedo_unlit = albedo.reshape(-1, 3)[unlit]
         albedo_lum = luminance(albedo_unlit)
         hue_scale = np.divide(target.reshape(-1)[unlit], albedo_lum, out=np.zeros_like(albedo_lum),
                               where=albedo_lum > 0)
-        out.reshape(-1, 3)[unlit] = srgb_encode(albedo_unlit * hue_scale[:, None])
+        out[np.unravel_index(unlit, intensity.shape)] = srgb_encode(albedo_unlit * hue_scale[:, None])
     return out
