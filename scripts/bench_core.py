@@ -65,12 +65,15 @@ def main() -> int:
     print(f"{args.width}x{args.height}, foreground {passes.foreground.mean():.0%}, "
           f"{input_bytes / 1e6:.0f} MB of passes, median of {args.runs} runs, NumPy {np.__version__}")
     print(f"np.copyto of the input bytes: {copy_ms:.1f} ms")
-    print(f"{'what':24s}{'ms':>9s}{'MP/s':>9s}{'x copy':>9s}")
+    print(f"{'what':30s}{'ms':>9s}{'MP/s':>9s}{'x copy':>9s}")
 
     rows = []
     for name in toon_core.PRESETS:
         fresh = lambda name=name: toon_core.stylize(_fresh(passes), name)  # noqa: E731
         rows.append((f"stylize {name}", median_ms(fresh, args.runs)))
+    for name in ("toon", "debug"):
+        rows.append((f"  {name}, light_smoothing=0", median_ms(
+            lambda name=name: toon_core.stylize(_fresh(passes), name, light_smoothing=0), args.runs)))
     rows.append(("stylize_many (all four)", median_ms(
         lambda: toon_core.stylize_many(_fresh(passes), {n: n for n in toon_core.PRESETS}), args.runs)))
     with tempfile.TemporaryDirectory() as folder:
@@ -83,9 +86,9 @@ def main() -> int:
     for name, ms in rows:
         ratio = ms / copy_ms
         mark = ""
-        if name.startswith("stylize ") and ratio > LIMIT:
+        if name.startswith(("stylize ", "  ")) and ratio > LIMIT:
             mark, failed = f"  over the {LIMIT:g}x limit", True
-        print(f"{name:24s}{ms:9.1f}{megapixels / (ms / 1000):9.1f}{ratio:9.1f}{mark}")
+        print(f"{name:30s}{ms:9.1f}{megapixels / (ms / 1000):9.1f}{ratio:9.1f}{mark}")
     return 1 if failed else 0
 
 

@@ -51,10 +51,13 @@ def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndar
     np.sqrt(root, out=root)  # x^(1/4)
     power *= root  # x^(5/12) = x^(1/2.4)
     power *= np.float32(1.055)
-    result = np.subtract(power, np.float32(0.055), out=power if out is None else out)
+    power -= np.float32(0.055)
     np.multiply(x, np.float32(12.92), out=root)
-    np.copyto(result, root, where=x <= np.float32(0.0031308))
-    return result
+    np.copyto(power, root, where=x <= np.float32(0.0031308))
+    if out is None:
+        return power
+    out[...] = power  # one pass into a strided view beats computing in it
+    return out
 
 
 def srgb_decode(encoded: np.ndarray) -> np.ndarray:
