@@ -7,6 +7,7 @@ scale an artist sees, so band edges and thresholds look evenly spaced.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,13 +50,18 @@ class Shading:
 
     colour : (H, W, 3) linear lit colour (albedo x light); its hue is what toon keeps.
     colour_luminance : (H, W) linear luminance of ``colour``.
-    intensity : (H, W) display intensity in [0, 1] that the styles quantise, after
-        light smoothing.
+    lit_luminance : (H, W) linear luminance after light smoothing.
+    intensity : (H, W) display intensity in [0, 1] that the styles quantise:
+        ``lit_luminance`` sRGB-encoded (computed when first asked for).
     """
 
     colour: np.ndarray
     colour_luminance: np.ndarray
-    intensity: np.ndarray
+    lit_luminance: np.ndarray
+
+    @cached_property
+    def intensity(self) -> np.ndarray:
+        return srgb_encode(self.lit_luminance)
 
 
 def shade(passes: Passes, shading: str, *, light_smoothing: int = 0) -> Shading:
@@ -85,4 +91,4 @@ def shade(passes: Passes, shading: str, *, light_smoothing: int = 0) -> Shading:
         unlit = np.flatnonzero((ratio <= 0) & passes.foreground)
         if unlit.size:  # no light sampled here: grey light at the blurred level
             lit.reshape(-1)[unlit] = luminance(passes.albedo.reshape(-1, 3)[unlit]) * blurred_light.reshape(-1)[unlit]
-    return Shading(colour=colour, colour_luminance=lum, intensity=srgb_encode(lit))
+    return Shading(colour=colour, colour_luminance=lum, lit_luminance=lit)

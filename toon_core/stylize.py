@@ -21,7 +21,7 @@ from .params import PenParams, SketchParams, StyleParams, ToonParams, preset
 from .passes import Passes
 from .pen import pen_ink
 from .sketch import colour_change_ink
-from .toon import toon_colour
+from .toon import band_index_of_luminance, toon_colour
 
 WHITE = np.float32(1.0)
 RED = np.array([1, 0, 0], np.float32)
@@ -130,7 +130,8 @@ class _SharedWork:
     def paint_toon(self, params: ToonParams, out: np.ndarray) -> np.ndarray:
         """Paint the toon colour with its lines, over white, into ``out`` (h, w, 3)."""
         lit = self.shading(params)
-        rgb = toon_colour(lit.colour, lit.intensity, self.passes.albedo, layers=params.layers,
+        bands = band_index_of_luminance(lit.lit_luminance, params.layers)
+        rgb = toon_colour(lit.colour, bands, self.passes.albedo, layers=params.layers,
                           colour_mode=params.colour_mode, shaded_luminance=lit.colour_luminance,
                           foreground=self.passes.foreground, out=out)
         background = ~self.passes.foreground

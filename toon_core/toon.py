@@ -13,9 +13,25 @@ from .colour import luminance, planar, srgb_decode, srgb_encode
 
 
 def band_index(intensity: np.ndarray, layers: int) -> np.ndarray:
-    """(H, W) intensity in [0, 1] -> (H, W) int band in [0, layers - 1]."""
-    bands = (np.fmax(intensity, np.float32(0)) * np.float32(layers)).astype(np.int32)  # floor, as >= 0
-    return np.minimum(bands, np.int32(layers - 1), out=bands)
+    """(H, W) display intensity in [0, 1] -> (H, W) int band in [0, layers - 1]."""
+    bands = (np.fmax(intensity, np.float32(0)) * np.float32(layers)).astype(np.intp)  # floor, as >= 0
+    return np.minimum(bands, layers - 1, out=bands)
+
+
+def band_index_of_luminance(luminance_linear: np.ndarray, layers: int) -> np.ndarray:
+    """The same bands as ``band_index(srgb_encode(luminance_linear))``, without encoding.
+
+    Band k starts where the display intensity reaches k/N, that is where the linear
+    luminance reaches decode(k/N): for a few bands, counting the edges passed is
+    cheaper than encoding every pixel.
+    """
+    if layers > 16:
+        return band_index(srgb_encode(luminance_linear), layers)
+    edges = srgb_decode(np.arange(1, layers, dtype=np.float32) / np.float32(layers))
+    bands = np.zeros(luminance_linear.shape, np.intp)
+    for edge in edges:
+        bands += luminance_linear >= edge
+    return bands
 
 
 def band_level(intensity: np.ndarray, layers: int) -> np.ndarray:
@@ -25,7 +41,7 @@ def band_level(intensity: np.ndarray, layers: int) -> np.ndarray:
 
 def toon_colour(
     shaded: np.ndarray,
-    intensity: np.ndarray,
+    bands: np.ndarray,
     albedo: np.ndarray,
     *,
     layers: int,
@@ -39,7 +55,7 @@ def toon_colour(
     Parameters
     ----------
     shaded : (H, W, 3) linear lit colour.
-    intensity : (H, W) its display intensity in [0, 1].
+    bands : (H, W) int band of each pixel, from :func:`band_index` of its intensity.
     albedo : (H, W, 3) linear albedo, for the hue where the shaded colour is black.
     layers : number of bands N.
     colour_mode : ``value`` scales the colour so its display intensity is exactly
@@ -51,13 +67,13 @@ def toon_colour(
     out : (H, W, 3) array to write into (a view of a larger picture is fine).
     """
     if out is None:
-        out = planar(intensity.shape)
+        out = planar(bands.shape)
     if colour_mode == "channels":
         for c in range(3):
             out[..., c] = band_level(srgb_encode(shaded[..., c]), layers)
         return out
     levels = srgb_decode((np.arange(layers, dtype=np.float32) + 1) / np.float32(layers))
-    target = np.take(levels, band_index(intensity, layers).astype(np.intp))  # linear luminance to reach
+    target = np.take(levels, bands)  # the linear luminance each pixel must reach
     lum = luminance(shaded) if shaded_luminance is None else shaded_luminance
     scale = np.divide(target, lum, out=np.zeros_like(lum), where=lum > 0)
     for c in range(3):
@@ -68,5 +84,5 @@ def toon_colour(
         albedo_lum = luminance(albedo_unlit)
         hue_scale = np.divide(target.reshape(-1)[unlit], albedo_lum, out=np.zeros_like(albedo_lum),
                               where=albedo_lum > 0)
-        out[np.unravel_index(unlit, intensity.shape)] = srgb_encode(albedo_unlit * hue_scale[:, None])
+        out[np.unravel_index(unlit, bands.shape)] = srgb_encode(albedo_unlit * hue_scale[:, None])
     return out

@@ -113,3 +113,14 @@ def test_srgb_encoding_matches_the_standard_formula():
     assert np.abs(srgb_encode(x) - reference).max() < 1e-6
     assert srgb_encode(np.float32([np.nan]))[0] == 0
     assert srgb_decode(srgb_encode(x.clip(0, 1))) == pytest.approx(x.clip(0, 1), abs=1e-5)
+
+
+@pytest.mark.parametrize("layers", [1, 3, 5, 16, 40])
+def test_bands_from_linear_luminance_match_bands_from_intensity(layers):
+    from toon_core.toon import band_index_of_luminance
+
+    linear = np.linspace(0, 1, 100_001, dtype=np.float32)
+    direct = band_index(srgb_encode(linear), layers)
+    counted = band_index_of_luminance(linear, layers)
+    assert np.mean(direct != counted) < 1e-4  # only float rounding right at an edge may differ
+    assert np.abs(direct - counted).max() <= 1
