@@ -46,17 +46,27 @@ def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndar
     x = _clip_unit(linear)
     if x.ndim == 0:
         return srgb_encode(x.reshape(1))[0]
-    root = np.sqrt(x)
-    power = np.cbrt(root)  # x^(1/6)
-    np.sqrt(root, out=root)  # x^(1/4)
-    power *= root  # x^(5/12) = x^(1/2.4)
-    power *= np.float32(1.055)
-    power -= np.float32(0.055)
-    np.multiply(x, np.float32(12.92), out=root)
-    np.copyto(power, root, where=x <= np.float32(0.0031308))
+    return encode_in_place(x, np.empty_like(x), np.empty_like(x), out=out)
+
+
+def encode_in_place(x: np.ndarray, work: np.ndarray, spare: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+    """:func:`srgb_encode` of ``x`` (already in [0, 1], contiguous), reusing ``x``, ``work`` and ``spare``.
+
+    For loops over channels that want no new full-size arrays: ``x`` is overwritten
+    with the result, which is returned (or copied into ``out``).
+    """
+    linear_part = x <= np.float32(0.0031308)
+    np.multiply(x, np.float32(12.92), out=spare)
+    np.sqrt(x, out=work)
+    np.cbrt(work, out=x)  # x^(1/6)
+    np.sqrt(work, out=work)  # x^(1/4)
+    x *= work  # x^(5/12) = x^(1/2.4)
+    x *= np.float32(1.055)
+    x -= np.float32(0.055)
+    np.copyto(x, spare, where=linear_part)
     if out is None:
-        return power
-    out[...] = power  # one pass into a strided view beats computing in it
+        return x
+    out[...] = x  # one pass into a strided view beats computing in it
     return out
 
 

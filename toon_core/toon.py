@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .colour import luminance, planar, srgb_decode, srgb_encode
+from .colour import encode_in_place, luminance, planar, srgb_decode, srgb_encode
 
 
 def band_index(intensity: np.ndarray, layers: int) -> np.ndarray:
@@ -76,8 +76,11 @@ def toon_colour(
     target = np.take(levels, bands)  # the linear luminance each pixel must reach
     lum = luminance(shaded) if shaded_luminance is None else shaded_luminance
     scale = np.divide(target, lum, out=np.zeros_like(lum), where=lum > 0)
+    channel, work, spare = (np.empty_like(scale) for _ in range(3))  # reused for every channel
     for c in range(3):
-        srgb_encode(shaded[..., c] * scale, out=out[..., c])
+        np.multiply(shaded[..., c], scale, out=channel)
+        np.fmin(channel, np.float32(1), out=channel)  # non-negative: only the top needs clipping
+        encode_in_place(channel, work, spare, out=out[..., c])
     unlit = np.flatnonzero(lum <= 0 if foreground is None else (lum <= 0) & foreground)
     if unlit.size:  # black in the shaded colour: take the hue from the albedo (black stays black)
         albedo_unlit = albedo.reshape(-1, 3)[unlit]
