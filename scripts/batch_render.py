@@ -24,7 +24,6 @@ import argparse
 import contextlib
 import os
 import queue
-import re
 import shutil
 import sys
 import tempfile

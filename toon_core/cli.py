@@ -332,7 +332,7 @@ def cmd_info(args: argparse.Namespace) -> int:
             shading = resolve_shading(passes, "auto")
             print(f"  styles: {', '.join(PRESETS)} (auto shading: {shading})")
         except ToonError as error:
-            print(f"  styles: none until this is fixed:\n    " + str(error).replace("\n", "\n    "))
+            print("  styles: none until this is fixed:\n    " + str(error).replace("\n", "\n    "))
             status = FAILED
     return status
 

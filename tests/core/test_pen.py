@@ -6,7 +6,7 @@ import pytest
 import toon_core
 from toon_core.pen import pen_ink
 
-from synthetic_passes import flat_passes, ramp_passes
+from synthetic_passes import ramp_passes
 
 WIDTH = 4000
 
