@@ -282,7 +282,8 @@ def cmd_stylize(args: argparse.Namespace) -> int:
     if failures:
         print(f"{len(failures)} input(s) failed:", file=sys.stderr)
         for job, error in failures:
-            print(f"  {job.source}: {error}" if job.source not in error else f"  {error}", file=sys.stderr)
+            message = error if job.source in error else f"{job.source}: {error}"
+            print("  " + message.replace("\n", "\n    "), file=sys.stderr)
         return FAILED
     return 0
 
