@@ -44,17 +44,23 @@ def stylize(passes: Passes, style: str | StyleParams = "toon", **overrides: Any)
     return stylize_many(passes, {"image": _params(style, overrides)})["image"]
 
 
+STRIP_ROWS = 192
+"""Rows processed at a time: small enough that temporaries stay in cache and are reused."""
+
+
 def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dict[str, np.ndarray]:
     """Several pictures from the same passes: ``{name: style}`` -> ``{name: rgba}``.
 
     Intermediate results shared by styles (shading, line masks) are computed once.
+    The foreground's bounding box is processed in strips of rows, each read with
+    enough rows around it that every neighbourhood is complete: the result is the
+    same as processing it whole.
     """
     resolved = {name: _params(style, {}) for name, style in styles.items()}
     height, width = passes.shape
-    margin = 1 + max((p.line_width for p in resolved.values()), default=1)
-    box = _foreground_box(passes.foreground, margin)
-    results = {}
-    shared = _SharedWork(passes.crop(*box) if box else None)
+    widest = max((p.line_width for p in resolved.values()), default=1)
+    box = _foreground_box(passes.foreground, 1 + widest)
+    canvases = {}
     for name, params in resolved.items():
         canvas = np.empty((height, width, 4), np.float32)
         background = (0, 0, 0, 0) if params.transparent else (1, 1, 1, 1)
@@ -64,9 +70,28 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
             rows, cols = box
             canvas[: rows.start] = canvas[rows.stop:] = background
             canvas[rows, : cols.start] = canvas[rows, cols.stop:] = background
-            _render_crop(shared, params, canvas[box])
-        results[name] = canvas
-    return results
+        canvases[name] = canvas
+    if box is None:
+        return canvases
+    rows, cols = box
+    halo = _neighbourhood_rows(resolved.values())
+    for start in range(rows.start, rows.stop, STRIP_ROWS):
+        stop = min(start + STRIP_ROWS, rows.stop)
+        low, high = max(start - halo, rows.start), min(stop + halo, rows.stop)
+        shared = _SharedWork(passes.crop(slice(low, high), cols))
+        for name, params in resolved.items():
+            strip = np.empty((high - low, cols.stop - cols.start, 4), np.float32)
+            _render_crop(shared, params, strip)
+            canvases[name][start:stop, cols] = strip[start - low:stop - low]
+    return canvases
+
+
+def _neighbourhood_rows(styles) -> int:
+    """How far (in rows) any output pixel looks: lines (2), light smoothing, line width, sketch."""
+    return max(
+        p.light_smoothing + 2 * p.line_width + 4 + (2 if isinstance(p, SketchParams) else 0)
+        for p in styles
+    )
 
 
 def _params(style: str | StyleParams, overrides: dict) -> StyleParams:
