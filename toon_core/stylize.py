@@ -44,7 +44,7 @@ def stylize(passes: Passes, style: str | StyleParams = "toon", **overrides: Any)
     return stylize_many(passes, {"image": _params(style, overrides)})["image"]
 
 
-STRIP_ROWS = 192
+STRIP_ROWS = 128
 """Rows processed at a time: small enough that temporaries stay in cache and are reused."""
 
 
