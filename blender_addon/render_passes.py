@@ -361,6 +361,7 @@ def render_frame_passes(
     frame: int | None = None,
     samples: int | None = None,
     view_layer=None,
+    denoise: bool = False,
 ) -> Path:
     """Render one frame of ``scene`` and write its passes to the multilayer EXR ``path``.
 
@@ -373,6 +374,7 @@ def render_frame_passes(
         restored afterwards).
     samples : render samples, default the scene's.
     view_layer : view layer (or its name) to render, default the active one.
+    denoise : turn the render's denoiser on (off by default: the passes need none).
 
     Returns the path written.  Raises :class:`RenderSetupError` when the scene
     cannot render the passes (engine, camera); every setting is restored also
@@ -386,7 +388,7 @@ def render_frame_passes(
     try:
         if frame is not None:
             scene.frame_set(int(frame))
-        with temporary_pass_settings(scene, layer, samples=samples):
+        with temporary_pass_settings(scene, layer, samples=samples, denoise=denoise):
             result = bpy.ops.render.render(scene=scene.name, layer=layer.name)
             if "FINISHED" not in result:
                 raise RenderSetupError(

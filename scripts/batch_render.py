@@ -622,34 +622,9 @@ def _render(render_passes, scene, view_layer, frame, outputs, kept, work, option
 
 
 def _render_to(render_passes, scene, view_layer, frame, path: Path, options) -> Path:
-    if options.denoise:
-        written = _render_denoised(render_passes, scene, view_layer, frame, path, options.samples)
-    else:
-        written = Path(
-            render_passes.render_frame_passes(
-                scene, path, frame=frame, samples=options.samples, view_layer=view_layer
-            )
-        )
-    if written != path:
-        os.replace(written, path)
-    return path
-
-
-def _render_denoised(render_passes, scene, view_layer, frame, path: Path, samples: int) -> Path:
-    """render_frame_passes with Cycles denoising on (it always renders without)."""
-    import bpy
-
-    render_passes.check_scene(scene)
-    original = (scene.frame_current, scene.frame_subframe)
-    scene.frame_set(frame)
-    try:
-        with render_passes.temporary_pass_settings(scene, view_layer, samples=samples, denoise=True) as layer:
-            result = bpy.ops.render.render(scene=scene.name, layer=layer.name)
-            if "FINISHED" not in result:
-                raise render_passes.RenderSetupError(f"rendering frame {frame} was cancelled")
-            return Path(render_passes.save_render_result_passes(scene, path))
-    finally:
-        scene.frame_set(original[0], subframe=original[1])
+    return Path(render_passes.render_frame_passes(
+        scene, path, frame=frame, samples=options.samples, view_layer=view_layer, denoise=options.denoise
+    ))
 
 
 def main(argv: list[str] | None = None) -> int:
