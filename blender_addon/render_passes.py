@@ -45,7 +45,7 @@ import bpy
 import numpy as np
 
 from toon_core import ToonError
-from toon_core.exr import add_header_attributes
+from toon_core.io.exr import add_header_attributes
 
 __all__ = [
     "RenderSetupError",

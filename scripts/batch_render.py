@@ -36,9 +36,9 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from toon_core import cli as style_cli  # noqa: E402
+from toon_core.batch import cli as style_cli  # noqa: E402
 from toon_core.errors import ToonError  # noqa: E402
-from toon_core.frames import output_path, parse_frames  # noqa: E402
+from toon_core.io.frames import output_path, parse_frames  # noqa: E402
 
 DEFAULT_SAMPLES = 16
 DEFAULT_OUTPUT = "//toon/####_{style}.png"
@@ -592,7 +592,7 @@ def _passes_fit(path: Path, width: int, height: int) -> bool:
     if not path.is_file():
         return False
     try:
-        from toon_core.exr import read_exr
+        from toon_core.io.exr import read_exr
 
         return tuple(read_exr(path, header_only=True).size) == (width, height)
     except Exception:  # noqa: BLE001 - unreadable: render the frame again
@@ -606,7 +606,7 @@ def _render(render_passes, scene, view_layer, frame, outputs, kept, work, option
     try:
         with reporter.blender_silenced():
             if kept is not None:
-                from toon_core.atomic import atomic_path
+                from toon_core.io.atomic import atomic_path
 
                 with atomic_path(kept) as temporary:
                     _render_to(render_passes, scene, view_layer, frame, temporary, options)

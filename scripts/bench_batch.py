@@ -34,7 +34,7 @@ for folder in (REPO, REPO / "scripts"):
         sys.path.insert(0, str(folder))
 
 import batch_render  # noqa: E402
-from toon_core.frames import parse_frames  # noqa: E402
+from toon_core.io.frames import parse_frames  # noqa: E402
 
 SCENE = REPO / "blend_files" / "turntable.blend"
 TARGET_OVERHEAD = 15.0

@@ -20,7 +20,7 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from toon_core.image_io import read_png, write_image  # noqa: E402
+from toon_core.io.image_io import read_png, write_image  # noqa: E402
 
 STYLES = ("toon", "debug", "sketch", "pen")
 SCENE_ORDER = ("suzanne", "still_life", "turntable")

@@ -9,9 +9,9 @@ Never imports Blender: it runs on EXR files from any renderer.
 """
 
 from .errors import ParameterError, PassError, ToonError
-from .exr import read_passes, write_passes
-from .image_io import write_image
-from .params import (
+from .io.exr import read_passes, write_passes
+from .io.image_io import write_image
+from .styles.params import (
     PRESETS,
     PenParams,
     SketchParams,
@@ -21,7 +21,7 @@ from .params import (
     preset,
 )
 from .passes import Passes
-from .stylize import stylize, stylize_many
+from .styles.stylize import stylize, stylize_many
 
 __all__ = [
     "PRESETS",

@@ -13,14 +13,13 @@ import numpy as np
 
 from .colour import planar
 from .errors import PassError
+from .pass_roles import PASSES_ROLES
 
 BACKGROUND_DEPTH = 1e9
 """Depth at or beyond this is background (Cycles and Workbench write 1e10)."""
 
 NORMAL_SPACES = ("world", "camera")
 
-ROLES = ("depth", "normal", "albedo", "light", "alpha", "object_index")
-REQUIRED_ROLES = ("depth", "normal", "albedo")
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,9 +64,11 @@ class Passes:
         height, width = depth.shape
         if height == 0 or width == 0:
             raise PassError(f"the image{where} is empty ({width}x{height} pixels)")
-        expected = {"normal": 3, "albedo": 3, "light": 3, "alpha": 2, "object_index": 2}
         converted = {"depth": depth}
-        for role, ndim in expected.items():
+        for role, channels in PASSES_ROLES.items():
+            if role == "depth":
+                continue
+            ndim = 2 if channels == 1 else 3
             value = getattr(self, role)
             if value is None:
                 continue
@@ -137,7 +138,7 @@ class Passes:
 def _cropped(passes: Passes, rows: slice, cols: slice) -> Passes:
     """A Passes over a sub-rectangle, sharing memory and skipping re-validation."""
     result = object.__new__(Passes)
-    for name in ("depth", "normal", "albedo", "light", "alpha", "object_index"):
+    for name in PASSES_ROLES:
         value = getattr(passes, name)
         object.__setattr__(result, name, None if value is None else value[rows, cols])
     object.__setattr__(result, "world_to_camera", passes.world_to_camera)

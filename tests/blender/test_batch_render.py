@@ -35,8 +35,8 @@ import batch_render  # noqa: E402  (argument parsing only; bpy is imported when 
 
 from toon_core import PRESETS, read_passes  # noqa: E402
 from toon_core.colour import luminance, srgb_decode, srgb_encode  # noqa: E402
-from toon_core.image_io import read_png  # noqa: E402
-from toon_core.intensity import resolve_shading, shade  # noqa: E402
+from toon_core.io.image_io import read_png  # noqa: E402
+from toon_core.styles.intensity import resolve_shading, shade  # noqa: E402
 
 # What `blender -b BLEND --python-exit-code 1 --python SCRIPT -- ARGS` does: Blender
 # loads BLEND, then runs SCRIPT as __main__ with its own command line in sys.argv.
@@ -428,7 +428,7 @@ def test_engine_flag_renders_with_eevee(tmp_path):
 
 def test_denoising_only_when_asked(tmp_path):
     """Plain passes by default; --denoise smooths the render (Combined) of the same samples."""
-    from toon_core.exr import read_exr
+    from toon_core.io.exr import read_exr
 
     roughness = {}
     for flag in ("", "--denoise"):

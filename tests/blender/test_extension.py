@@ -21,7 +21,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 import addon_utils  # noqa: E402  (ships with bpy)
 import toon_core  # noqa: E402
-from toon_core.image_io import read_png  # noqa: E402
+from toon_core.io.image_io import read_png  # noqa: E402
 
 pytestmark = pytest.mark.blender
 
@@ -283,7 +283,7 @@ def test_properties_have_the_fields_of_the_core_dataclasses(extension):
     style_items = settings.bl_rna.properties["style"].enum_items.keys()
     assert list(style_items) == list(toon_core.PRESETS)
     # Every style class is reachable through some preset, so each has its properties.
-    assert {type(p) for p in toon_core.PRESETS.values()} == set(toon_core.params.STYLE_CLASSES.values())
+    assert {type(p) for p in toon_core.PRESETS.values()} == set(toon_core.styles.params.STYLE_CLASSES.values())
     for name, preset in toon_core.PRESETS.items():
         group = getattr(settings, f"params_{name}")
         rna = group.bl_rna.properties

@@ -18,7 +18,7 @@ from mathutils import Matrix, Vector
 import toon_core
 from blender_addon import render_passes
 from blender_addon.render_passes import RenderSetupError
-from toon_core.exr import blender_layers, describe_roles, read_exr
+from toon_core.io.exr import blender_layers, describe_roles, read_exr
 
 MARKER_INDEX = 7
 MARKER_SIZE = 0.5

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import toon_core
-from toon_core.outlines import inner_lines, outer_lines
+from toon_core.styles.outlines import inner_lines, outer_lines
 from toon_core.synthetic import camera_rays
 
 from synthetic_passes import flat_passes

@@ -7,7 +7,7 @@ import pytest
 
 import toon_core
 from toon_core import ParameterError, PenParams, SketchParams, ToonParams, parameter_specs
-from toon_core.params import STYLE_CLASSES
+from toon_core.styles.params import STYLE_CLASSES
 
 
 def test_presets_carry_the_documented_defaults():

@@ -73,7 +73,7 @@ def test_inputs_are_never_modified(synthetic_still_life):
 
 
 def test_auto_shading_picks_scene_then_headlight_else_says_what_is_missing():
-    from toon_core.intensity import resolve_shading
+    from toon_core.styles.intensity import resolve_shading
 
     base = dict(depth=np.ones((2, 2)), normal=np.ones((2, 2, 3)), albedo=np.ones((2, 2, 3)))
     assert resolve_shading(Passes(**base, light=np.ones((2, 2, 3))), "auto") == "scene"

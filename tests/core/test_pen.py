@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import toon_core
-from toon_core.pen import pen_ink
+from toon_core.styles.pen import pen_ink
 
 from synthetic_passes import ramp_passes
 

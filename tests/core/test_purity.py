@@ -8,7 +8,7 @@ import toon_core
 
 
 def test_every_module_imports_without_blender():
-    modules = [m.name for m in pkgutil.iter_modules(toon_core.__path__, "toon_core.") if m.name != "toon_core.__main__"]
+    modules = [m.name for m in pkgutil.walk_packages(toon_core.__path__, "toon_core.") if m.name != "toon_core.__main__"]
     code = (
         "import sys\n"
         "for name in ('bpy', 'mathutils', 'bmesh', 'addon_utils'): sys.modules[name] = None\n"

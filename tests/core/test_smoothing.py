@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from toon_core.smoothing import masked_box_blur
+from toon_core.styles.smoothing import masked_box_blur
 
 
 def test_box_blur_matches_a_direct_average_and_never_wraps():
@@ -30,7 +30,7 @@ def test_colour_images_blur_per_channel_and_radius_zero_is_identity():
 
 
 def test_box_sums_match_direct_sums_for_every_small_size_and_radius():
-    from toon_core.smoothing import _box_sum
+    from toon_core.styles.smoothing import _box_sum
 
     rng = np.random.default_rng(0)
     for length in range(1, 14):

@@ -8,7 +8,7 @@ import pytest
 import toon_core
 from toon_core.synthetic import still_life
 
-stylize_module = sys.modules["toon_core.stylize"]
+stylize_module = sys.modules["toon_core.styles.stylize"]
 
 
 @pytest.mark.parametrize("overrides", [

@@ -5,7 +5,7 @@ import pytest
 
 import toon_core
 from toon_core.colour import luminance, srgb_decode, srgb_encode
-from toon_core.toon import band_index, band_level
+from toon_core.styles.toon import band_index, band_level
 
 from synthetic_passes import flat_passes, grey_for_intensity, ramp_passes
 
@@ -117,7 +117,7 @@ def test_srgb_encoding_matches_the_standard_formula():
 
 @pytest.mark.parametrize("layers", [1, 3, 5, 16, 40])
 def test_bands_from_linear_luminance_match_bands_from_intensity(layers):
-    from toon_core.toon import band_index_of_luminance
+    from toon_core.styles.toon import band_index_of_luminance
 
     linear = np.linspace(0, 1, 100_001, dtype=np.float32)
     direct = band_index(srgb_encode(linear), layers)

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toon_core.exr import write_passes
-from toon_core.image_io import read_png
+from toon_core.io.exr import write_passes
+from toon_core.io.image_io import read_png
 from toon_core.synthetic import still_life
 
 TOON_CORE = [sys.executable, "-m", "toon_core"]

@@ -6,8 +6,8 @@ import pytest
 
 import toon_core
 from toon_core import PassError
-from toon_core.exr import add_header_attributes, describe_roles, read_exr, write_passes
-from toon_core.image_io import read_png
+from toon_core.io.exr import add_header_attributes, describe_roles, read_exr, write_passes
+from toon_core.io.image_io import read_png
 
 
 def channel_file(path, channels, header_extra=None):

@@ -16,7 +16,7 @@ import math
 from dataclasses import InitVar, dataclass, field
 from typing import Any, ClassVar
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 SHADING_MODES = ("auto", "scene", "headlight", "flat")
 DEPTH_THRESHOLD_MODES = ("relative", "absolute")

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from .errors import ParameterError, ToonError
-from .frames import frame_path, has_frame_placeholder, output_path, parse_frames
-from .params import PRESETS, STYLE_CLASSES, ParameterSpec, StyleParams, parameter_specs
+from ..errors import ParameterError, ToonError
+from ..io.frames import frame_path, has_frame_placeholder, output_path, parse_frames
+from ..styles.params import PRESETS, STYLE_CLASSES, ParameterSpec, StyleParams, parameter_specs
 
 USAGE_ERROR = 2
 FAILED = 1
@@ -183,9 +183,9 @@ class ReadOptions:
 
 def run_job(job: FrameJob, styles: dict[str, StyleParams], options: ReadOptions) -> tuple[FrameJob, str | None, float]:
     """Read one input and write every style; returns (job, error message or None, seconds)."""
-    from .exr import read_passes
-    from .image_io import write_image
-    from .stylize import stylize_many
+    from ..io.exr import read_passes
+    from ..io.image_io import write_image
+    from ..styles.stylize import stylize_many
 
     start = time.perf_counter()
     try:
@@ -310,8 +310,8 @@ def _pass_map(items: list[str]) -> dict[str, str] | None:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    from .exr import blender_layers, describe_roles, read_exr, read_passes
-    from .intensity import resolve_shading
+    from ..io.exr import blender_layers, describe_roles, read_exr, read_passes
+    from ..styles.intensity import resolve_shading
 
     status = 0
     for path in args.files:

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path
-from .colour import srgb_decode
-from .errors import ToonError
+from ..colour import srgb_decode
+from ..errors import ToonError
 
 IMAGE_SUFFIXES = (".png", ".exr")
 

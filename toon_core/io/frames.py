@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 _RANGE = re.compile(r"^\s*(-?\d+)(?:\s*-\s*(-?\d+)(?:\s*x\s*(\d+))?)?\s*$")
 _HASHES = re.compile(r"#+")

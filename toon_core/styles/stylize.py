@@ -12,13 +12,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .colour import planar
-from .errors import ParameterError
+from ..colour import planar
+from ..errors import ParameterError
 from .intensity import Shading, resolve_shading, shade
 from .neighbours import widen
 from .outlines import inner_lines, outer_lines
 from .params import PenParams, SketchParams, StyleParams, ToonParams, preset
-from .passes import Passes
+from ..passes import Passes
 from .pen import pen_ink
 from .sketch import colour_change_ink
 from .toon import band_index_of_luminance, toon_colour

@@ -15,7 +15,7 @@ import struct
 
 import numpy as np
 
-from .errors import PassError
+from ..errors import PassError
 
 _MULTIPART_FLAG = 0x1000
 _MAGIC = b"\x76\x2f\x31\x01"

@@ -11,9 +11,9 @@ from functools import cached_property
 
 import numpy as np
 
-from .colour import luminance, srgb_encode
-from .errors import PassError
-from .passes import Passes
+from ..colour import luminance, srgb_encode
+from ..errors import PassError
+from ..passes import Passes
 from .smoothing import light_smoothing_ratio
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .colour import encode_in_place, luminance, planar, srgb_decode, srgb_encode
+from ..colour import encode_in_place, luminance, planar, srgb_decode, srgb_encode
 
 
 def band_index(intensity: np.ndarray, layers: int) -> np.ndarray:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .colour import luminance
+from ..colour import luminance
 
 
 def masked_box_blur(image: np.ndarray, radius: int, mask: np.ndarray) -> np.ndarray:

@@ -16,30 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path
-from .errors import PassError
-from .passes import REQUIRED_ROLES, Passes
+from ..errors import PassError
+from ..pass_roles import LIGHT_PARTS, PASS_ROLES, PASSES_ROLES, REQUIRED_ROLES, WHERE_TO_ENABLE
+from ..passes import Passes
 
 EXR_MAGIC = b"\x76\x2f\x31\x01"
-
-# role -> (Blender pass names, 5.x first, then 4.x; channel suffixes)
-BLENDER_PASSES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "depth": (("Depth",), ("Z",)),
-    "normal": (("Normal",), ("X", "Y", "Z")),
-    "albedo": (("Diffuse Color", "DiffCol"), ("R", "G", "B")),
-    "light_direct": (("Diffuse Direct", "DiffDir"), ("R", "G", "B")),
-    "light_indirect": (("Diffuse Indirect", "DiffInd"), ("R", "G", "B")),
-    "alpha": (("Combined",), ("A",)),
-    "object_index": (("Object Index", "IndexOB"), ("X",)),
-}
-
-WHERE_TO_ENABLE = {
-    "depth": "View Layer Properties ▸ Passes ▸ Data ▸ Z",
-    "normal": "View Layer Properties ▸ Passes ▸ Data ▸ Normal",
-    "albedo": "View Layer Properties ▸ Passes ▸ Light ▸ Diffuse ▸ Color",
-    "light": "View Layer Properties ▸ Passes ▸ Light ▸ Diffuse ▸ Direct and Indirect",
-    "alpha": "Render Properties ▸ Film ▸ Transparent",
-    "object_index": "View Layer Properties ▸ Passes ▸ Data ▸ Object Index (Cycles)",
-}
 
 _VECTOR_SUFFIXES = (("X", "Y", "Z"), ("R", "G", "B"))
 
@@ -106,7 +87,7 @@ def blender_layers(channel_names) -> dict[str, dict[str, str]]:
     Names are ``<layer>.<pass>.<channel>`` (the layer may itself contain dots);
     only known pass names count, in file order.
     """
-    known = {name for names, _ in BLENDER_PASSES.values() for name in names}
+    known = {name for role in PASS_ROLES for name in role.blender_names}
     layers: dict[str, dict[str, str]] = {}
     for full in channel_names:
         pieces = full.rsplit(".", 2)
@@ -177,19 +158,19 @@ def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
     blender = layers.get(layer_name, {})
 
     found: dict[str, list[str]] = {}
-    for role, (pass_names, suffixes) in BLENDER_PASSES.items():
-        for pass_name in pass_names:
-            keys = [f"{pass_name}.{suffix}" for suffix in suffixes]
+    for role in PASS_ROLES:
+        for pass_name in role.blender_names:
+            keys = [f"{pass_name}.{suffix}" for suffix in role.suffixes]
             if all(key in blender for key in keys):
-                found[role] = [blender[key] for key in keys]
+                found[role.name] = [blender[key] for key in keys]
                 break
-    light = found.pop("light_direct", []), found.pop("light_indirect", [])
+    light = tuple(found.pop(part, []) for part in LIGHT_PARTS)
     if light[0] or light[1]:
         found["light"] = light[0] + light[1]
 
     for role, name in (pass_map or {}).items():
-        if role not in _MAP_WIDTH:
-            raise PassError(f"pass map: unknown role {role!r}; roles are {', '.join(_MAP_WIDTH)}")
+        if role not in PASSES_ROLES:
+            raise PassError(f"pass map: unknown role {role!r}; roles are {', '.join(PASSES_ROLES)}")
         found[role] = _mapped_channels(path, role, name, names)
 
     return found, layer_name
@@ -209,11 +190,8 @@ def _role_arrays(contents: ExrContents, found: dict[str, list[str]]) -> dict[str
     return arrays
 
 
-_MAP_WIDTH = {"depth": 1, "normal": 3, "albedo": 3, "light": 3, "alpha": 1, "object_index": 1}
-
-
 def _mapped_channels(path: str, role: str, name: str, names: list[str]) -> list[str]:
-    if _MAP_WIDTH[role] == 1:
+    if PASSES_ROLES[role] == 1:
         if name in names:
             return [name]
     else:
@@ -221,7 +199,7 @@ def _mapped_channels(path: str, role: str, name: str, names: list[str]) -> list[
             candidates = [f"{name}.{s}" for s in suffixes]
             if all(c in names for c in candidates):
                 return candidates
-    shape = "a channel" if _MAP_WIDTH[role] == 1 else "a prefix of .X/.Y/.Z or .R/.G/.B channels"
+    shape = "a channel" if PASSES_ROLES[role] == 1 else "a prefix of .X/.Y/.Z or .R/.G/.B channels"
     raise PassError(
         f"{path}: pass map {role}={name!r} matches nothing ({role} needs {shape}); "
         f"channels in the file: {', '.join(names)}"
