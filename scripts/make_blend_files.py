@@ -12,6 +12,9 @@ still_life.blend  A cube, cone, torus and sphere overlapping each other in front
                   bottom-right yellow) so flips and mirrors show.
 turntable.blend   The camera orbits Suzanne once over frames 1-24.
 
+The stills have one frame (frame_start == frame_end == 1), so a batch render
+of them makes one picture, not Blender's default 250 identical ones.
+
 Every scene: Cycles, 320x240, 16 samples, no denoising, the toon passes on,
 transparent film, a distinct diffuse colour and pass index per object.
 """
@@ -165,13 +168,19 @@ def textured_material(name: str, image):
     return mat
 
 
+def still(scene):
+    """A scene without animation: a single frame, 1."""
+    scene.frame_start = scene.frame_end = scene.frame_current = 1
+    return scene
+
+
 def build_suzanne(name: str = "suzanne"):
     scene = new_scene(name)
     add_suzanne()
     add_floor(20.0, -1.0, (0.6, 0.6, 0.6), 2)
     add_sun(scene)
     add_camera(scene, (0.0, -6.0, 1.2), (0.0, 0.0, 0.0))
-    return scene
+    return still(scene)
 
 
 def build_turntable():
@@ -237,7 +246,7 @@ def build_still_life():
     poster.scale = (3.2, 2.2, 1.0)
     add_sun(scene, rotation_degrees=(40.0, 0.0, -35.0))
     add_camera(scene, (0.0, -8.5, 2.6), (0.0, 0.0, 1.4))
-    return scene
+    return still(scene)
 
 
 def save(scene, path: Path) -> None:
