@@ -42,6 +42,8 @@ PASS_ROLES: tuple[PassRole, ...] = (
     PassRole("alpha", 1, ("Combined",), ("A",), "Render Properties ▸ Film ▸ Transparent"),
     PassRole("object_index", 1, ("Object Index", "IndexOB"), ("X",),
              "View Layer Properties ▸ Passes ▸ Data ▸ Object Index (Cycles)"),
+    PassRole("emission", 3, ("Emission", "Emit"), ("R", "G", "B"),
+             "View Layer Properties ▸ Passes ▸ Light ▸ Emission"),
 )
 
 ROLES_BY_NAME: dict[str, PassRole] = {role.name: role for role in PASS_ROLES}

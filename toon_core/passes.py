@@ -20,6 +20,8 @@ BACKGROUND_DEPTH = 1e9
 
 NORMAL_SPACES = ("world", "camera")
 
+IMAGE_FIELDS: dict[str, int] = {**PASSES_ROLES, "object_id": 1, "material_id": 1}
+"""Every per-pixel field of ``Passes`` and its channel count (1: (H, W), 3: (H, W, 3))."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,6 +43,15 @@ class Passes:
     alpha : (H, W) array, optional
         Coverage in [0, 1]; where present, foreground is alpha >= 0.5.
     object_index : (H, W) array, optional
+        Blender's object index pass (0 unless the user set pass indices).
+    emission : (H, W, 3) array, optional
+        Emitted light, linear; added to the lit colour (emission-only and unlit
+        materials have no diffuse colour).
+    object_id : (H, W) array, optional
+        Object identity: equal values are the same object (e.g. from Cryptomatte
+        or the object index).  Values are labels, not quantities.
+    material_id : (H, W) array, optional
+        Material identity, as ``object_id``.
     world_to_camera : (4, 4) array, optional
         OpenEXR's ``worldToCamera``: row vectors, camera looks down +Z.
 
@@ -54,6 +65,9 @@ class Passes:
     light: np.ndarray | None = None
     alpha: np.ndarray | None = None
     object_index: np.ndarray | None = None
+    emission: np.ndarray | None = None
+    object_id: np.ndarray | None = None
+    material_id: np.ndarray | None = None
     world_to_camera: np.ndarray | None = None
     normal_space: str = "world"
     source: str = field(default="", compare=False)
@@ -65,7 +79,7 @@ class Passes:
         if height == 0 or width == 0:
             raise PassError(f"the image{where} is empty ({width}x{height} pixels)")
         converted = {"depth": depth}
-        for role, channels in PASSES_ROLES.items():
+        for role, channels in IMAGE_FIELDS.items():
             if role == "depth":
                 continue
             ndim = 2 if channels == 1 else 3
@@ -138,7 +152,7 @@ class Passes:
 def _cropped(passes: Passes, rows: slice, cols: slice) -> Passes:
     """A Passes over a sub-rectangle, sharing memory and skipping re-validation."""
     result = object.__new__(Passes)
-    for name in PASSES_ROLES:
+    for name in IMAGE_FIELDS:
         value = getattr(passes, name)
         object.__setattr__(result, name, None if value is None else value[rows, cols])
     object.__setattr__(result, "world_to_camera", passes.world_to_camera)

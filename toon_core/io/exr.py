@@ -121,7 +121,7 @@ def read_passes(
     path : EXR file written by Blender 4.x or 5.x, or by any renderer with ``pass_map``.
     layer : view layer name; default the first in the file.
     pass_map : role -> channel name, e.g. ``{"depth": "Z", "normal": "N", "albedo": "albedo"}``.
-        Roles: depth, normal, albedo, light, alpha, object_index.  A name is a channel,
+        Roles: depth, normal, albedo, light, alpha, object_index, emission.  A name is a channel,
         or the prefix of ``.X/.Y/.Z`` or ``.R/.G/.B`` channels.  Roles not in the map
         are looked up under Blender's names.
     normal_space : "world" (Blender) or "camera" (+Z towards the viewer).
@@ -142,6 +142,9 @@ def read_passes(
         light=arrays.get("light"),
         alpha=arrays.get("alpha"),
         object_index=arrays.get("object_index"),
+        emission=arrays.get("emission"),
+        object_id=arrays.get("object_id"),
+        material_id=arrays.get("material_id"),
         world_to_camera=None if matrix is None else np.asarray(matrix, dtype=np.float32),
         normal_space=normal_space,
         source=str(path),
@@ -259,6 +262,8 @@ def write_passes(
         add("Diffuse Direct", "DiffDir", "RGB", passes.light)
     if passes.object_index is not None:
         add("Object Index", "IndexOB", "X", passes.object_index)
+    if passes.emission is not None:
+        add("Emission", "Emit", "RGB", passes.emission)
 
     def header():
         h = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
