@@ -20,7 +20,12 @@ def hatching_bands(intensity: np.ndarray, *, layers: int = 50, curve: str = "squ
     return np.floor(darkness * np.float32(layers)).astype(np.int32)
 
 
-def pen_ink(
+def pen_ink(intensity: np.ndarray, drawable: np.ndarray, **options) -> np.ndarray:
+    """(H, W) bool: the hatching lines, the pixels :func:`pen_ink_pairs` marks (same options)."""
+    return nb.mark_pairs(intensity.shape, pen_ink_pairs(intensity, drawable, **options))
+
+
+def pen_ink_pairs(
     intensity: np.ndarray,
     drawable: np.ndarray,
     *,
@@ -28,8 +33,8 @@ def pen_ink(
     white_threshold: float = 0.8,
     break_threshold: float = 0.5,
     curve: str = "square",
-) -> np.ndarray:
-    """(H, W) bool: the hatching lines.
+) -> dict:
+    """The hatching lines as marked pairs of 4-neighbours: ``{axis: (mark_first, mark_second)}``.
 
     Parameters
     ----------
@@ -49,5 +54,31 @@ def pen_ink(
     pairs = {}
     for axis in nb.AXES:
         a, b = nb.first(value, axis), nb.second(value, axis)
-        pairs[axis] = (b > a * factor, a > b * factor)
-    return nb.mark_pairs(value.shape, pairs) & ~blank
+        pairs[axis] = (
+            (b > a * factor) & ~nb.first(blank, axis),
+            (a > b * factor) & ~nb.second(blank, axis),
+        )
+    return pairs
+
+
+# The pen style's entry in the style table (see toon_core/styles/stylize.py).
+
+from . import compose  # noqa: E402
+from .params import PenParams  # noqa: E402
+from .registry import register_style  # noqa: E402
+
+
+def draw(work, params: PenParams, out: np.ndarray) -> None:
+    """The pen style into the (h, w, 4) canvas ``out``: hatching and lines, black on white."""
+    hatching = work.ink(pen_ink_pairs(
+        work.shading(params).intensity,
+        work.passes.foreground,
+        layers=params.layers,
+        white_threshold=params.white_threshold,
+        break_threshold=params.break_threshold,
+        curve=params.curve,
+    ), params)
+    compose.ink_on_paper(out, compose.union(hatching, work.lines(params)), transparent=params.transparent)
+
+
+register_style(PenParams, draw=draw)

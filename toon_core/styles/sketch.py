@@ -10,6 +10,16 @@ from . import neighbours as nb
 def colour_change_ink(rgb: np.ndarray, *, threshold: float = 0.15) -> np.ndarray:
     """(H, W) bool: pixels whose RGB distance to a 4-neighbour exceeds ``threshold``.
 
+    The pixels :func:`colour_change_pairs` marks.
+    """
+    return nb.mark_pairs(rgb.shape[:2], colour_change_pairs(rgb, threshold=threshold))
+
+
+def colour_change_pairs(rgb: np.ndarray, *, threshold: float = 0.15) -> dict:
+    """The pairs of 4-neighbours whose RGB distance exceeds ``threshold``, marked on the darker pixel.
+
+    Returns ``{axis: (mark_first, mark_second)}``, pair images as ``neighbours.mark_pairs`` takes.
+
     Parameters
     ----------
     rgb : (H, W, 3) display-referred colour in [0, 1].
@@ -30,4 +40,22 @@ def colour_change_ink(rgb: np.ndarray, *, threshold: float = 0.15) -> np.ndarray
         change = distance_squared > np.float32(threshold) ** 2
         first_darker = nb.first(brightness, axis) <= nb.second(brightness, axis)
         pairs[axis] = (change & first_darker, change & ~first_darker)
-    return nb.mark_pairs(brightness.shape, pairs)
+    return pairs
+
+
+# The sketch style's entry in the style table (see toon_core/styles/stylize.py).
+
+from . import compose, toon  # noqa: E402
+from ..colour import planar  # noqa: E402
+from .params import SketchParams  # noqa: E402
+from .registry import register_style  # noqa: E402
+
+
+def draw(work, params: SketchParams, out: np.ndarray) -> None:
+    """The sketch style into the (h, w, 4) canvas ``out``: ink where the toon picture changes."""
+    traced = toon.paint(work, params, planar(work.passes.shape))
+    ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
+    compose.ink_on_paper(out, ink, transparent=params.transparent)
+
+
+register_style(SketchParams, draw=draw, neighbourhood=lambda params: 2)  # the traced picture's pairs

@@ -4,32 +4,67 @@ The work happens on the foreground's bounding box (plus a margin for lines);
 the rest of the picture is background.  Several styles made from the same
 passes share their intermediate results (shading, lines) through
 :func:`stylize_many`.
+
+How a style plugs in
+--------------------
+Styles are found through a table keyed by parameters type
+(:mod:`toon_core.styles.registry`), never by an ``isinstance`` chain.  A new
+style ``hatch`` needs three things:
+
+1. A frozen parameters class in ``params.py``, ``HatchParams(StyleParams)`` with
+   ``style: ClassVar[str] = "hatch"``, listed in ``STYLE_CLASSES`` and ``PRESETS``.
+2. A module ``toon_core/styles/hatch.py`` that ends with::
+
+       register_style(HatchParams, draw=draw, neighbourhood=neighbourhood)
+
+   (``from .registry import register_style``), where
+
+   - ``draw(work, params, out) -> None`` fills EVERY pixel of ``out``, an
+     (h, w, 4) float32 RGBA canvas (display-referred, straight alpha) over
+     ``work.passes``, the passes of one strip of rows cropped with a halo.
+     ``work`` is a :class:`SharedWork`: ``work.passes``, ``work.shading(params)``,
+     ``work.outer(params)`` / ``work.inner(params)`` / ``work.lines(params)``
+     (float32 (h, w) line coverage in [0, 1], anti-aliased unless
+     ``params.antialias`` is off; zeros when that line kind is off),
+     ``work.fill(params)`` (float32 (h, w) coverage of the foreground, fractional
+     at silhouettes), ``work.ink(pairs, params)`` (coverage of lines given as
+     marked 4-neighbour pairs, see :mod:`toon_core.styles.antialias`) and
+     ``work.cached(key, compute)`` for results several styles of one frame may
+     share.  Helpers to finish a canvas are in :mod:`toon_core.styles.compose`
+     (``ink_on_paper(out, ink, transparent=...)`` draws black ink coverage on
+     white paper or on transparency).
+   - ``neighbourhood(params) -> int`` is how many rows above and below an output
+     row the style reads BEYOND the shared work (shading and lines already count
+     their own rows); 0 if it only combines shared results pixel by pixel.  Get
+     it wrong and ``tests/core/test_strips.py`` fails: strips must give exactly
+     the picture computed whole.
+3. The module's name added to the import of style modules below
+   (``from . import hatch, pen, sketch, toon``), so that it registers itself.
+
+The lookup (:func:`toon_core.styles.registry.style_entry`) walks the
+parameters' MRO, so a subclass of a registered class is drawn by the base's
+style unless it registers its own (``SketchParams`` subclasses ``ToonParams``
+and registers its own).
 """
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ..colour import planar
 from ..errors import ParameterError
+from ..passes import Passes
+from . import pen, sketch, toon  # noqa: F401  (style modules register themselves on import)
 from .intensity import Shading, resolve_shading, shade
 from .neighbours import widen
 from .outlines import inner_lines, outer_lines
-from .params import PenParams, SketchParams, StyleParams, ToonParams, preset
-from ..passes import Passes
-from .pen import pen_ink
-from .sketch import colour_change_ink
-from .toon import band_index_of_luminance, toon_colour
-
-WHITE = np.float32(1.0)
-RED = np.array([1, 0, 0], np.float32)
-GREEN = np.array([0, 1, 0], np.float32)
+from .params import StyleParams, preset
+from .registry import style_entry
 
 
 def stylize(passes: Passes, style: str | StyleParams = "toon", **overrides: Any) -> np.ndarray:
-    """One stylised picture.
+    """One stylized picture.
 
     Parameters
     ----------
@@ -57,6 +92,7 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     same as processing it whole.
     """
     resolved = {name: _params(style, {}) for name, style in styles.items()}
+    entries = {name: style_entry(params) for name, params in resolved.items()}
     height, width = passes.shape
     widest = max((p.line_width for p in resolved.values()), default=1)
     box = _foreground_box(passes.foreground, 1 + widest)
@@ -74,24 +110,21 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     if box is None:
         return canvases
     rows, cols = box
-    halo = _neighbourhood_rows(resolved.values())
+    halo = max(shared_rows(p) + entries[name].neighbourhood(p) for name, p in resolved.items())
     for start in range(rows.start, rows.stop, STRIP_ROWS):
         stop = min(start + STRIP_ROWS, rows.stop)
         low, high = max(start - halo, rows.start), min(stop + halo, rows.stop)
-        shared = _SharedWork(passes.crop(slice(low, high), cols))
+        work = SharedWork(passes.crop(slice(low, high), cols))
         for name, params in resolved.items():
             strip = np.empty((high - low, cols.stop - cols.start, 4), np.float32)
-            _render_crop(shared, params, strip)
+            entries[name].draw(work, params, strip)
             canvases[name][start:stop, cols] = strip[start - low:stop - low]
     return canvases
 
 
-def _neighbourhood_rows(styles) -> int:
-    """How far (in rows) any output pixel looks: lines (2), light smoothing, line width, sketch."""
-    return max(
-        p.light_smoothing + 2 * p.line_width + 4 + (2 if isinstance(p, SketchParams) else 0)
-        for p in styles
-    )
+def shared_rows(params: StyleParams) -> int:
+    """How far (in rows) the shared work looks for a style: light smoothing, lines and their width."""
+    return params.light_smoothing + 2 * params.line_width + 4
 
 
 def _params(style: str | StyleParams, overrides: dict) -> StyleParams:
@@ -115,17 +148,25 @@ def _foreground_box(foreground: np.ndarray, margin: int):
     )
 
 
-class _SharedWork:
-    """Lazily computed results that several styles of one frame may share."""
+class SharedWork:
+    """Lazily computed results that several styles of one strip may share.
+
+    Every result is computed from ``passes`` (one strip's passes) and cached by
+    the parameters it depends on, so two styles with the same line settings
+    compute their lines once.
+    """
 
     def __init__(self, passes: Passes | None):
         self.passes = passes
         self._cache: dict[tuple, Any] = {}
 
-    def _get(self, key: tuple, compute):
+    def cached(self, key: tuple, compute: Callable[[], Any]) -> Any:
+        """``compute()``, once per ``key`` (a tuple starting with a name of your own)."""
         if key not in self._cache:
             self._cache[key] = compute()
         return self._cache[key]
+
+    _get = cached
 
     def shading(self, params: StyleParams) -> Shading:
         """The frame lit by a style's shading mode (light smoothing applies to scene shading)."""
@@ -135,6 +176,9 @@ class _SharedWork:
                          lambda: shade(self.passes, mode, light_smoothing=smoothing))
 
     def outer(self, params: StyleParams) -> np.ndarray:
+        """(h, w) outer line coverage (bool 0/1 lines for now)."""
+        if not params.outer_lines:
+            return np.zeros(self.passes.shape, bool)
         key = ("outer", params.depth_threshold, params.depth_threshold_mode, params.line_width)
         return self._get(key, lambda: widen(outer_lines(
             self.passes.depth,
@@ -144,6 +188,9 @@ class _SharedWork:
         ), params.line_width))
 
     def inner(self, params: StyleParams) -> np.ndarray:
+        """(h, w) inner line coverage (bool 0/1 lines for now)."""
+        if not params.inner_lines:
+            return np.zeros(self.passes.shape, bool)
         key = ("inner", params.normal_threshold, params.line_width)
         return self._get(key, lambda: widen(inner_lines(
             self.passes.normal,
@@ -152,69 +199,18 @@ class _SharedWork:
             threshold=params.normal_threshold,
         ), params.line_width))
 
-    def paint_toon(self, params: ToonParams, out: np.ndarray) -> np.ndarray:
-        """Paint the toon colour with its lines, over white, into ``out`` (h, w, 3)."""
-        lit = self.shading(params)
-        bands = band_index_of_luminance(lit.lit_luminance, params.layers)
-        rgb = toon_colour(lit.colour, bands, self.passes.albedo, layers=params.layers,
-                          colour_mode=params.colour_mode, shaded_luminance=lit.colour_luminance,
-                          foreground=self.passes.foreground, out=out)
-        background = ~self.passes.foreground
-        inner = self.inner(params) if params.inner_lines else None
-        outer = self.outer(params) if params.outer_lines else None
-        for c in range(3):
-            channel = rgb[..., c]
-            np.copyto(channel, WHITE, where=background)
-            if inner is not None:
-                if params.debug:
-                    np.copyto(channel, GREEN[c], where=inner)
-                else:
-                    np.multiply(channel, np.float32(params.inner_line_darkness), out=channel, where=inner)
-            if outer is not None:
-                np.copyto(channel, RED[c] if params.debug else np.float32(0), where=outer)
-        return rgb
+    def lines(self, params: StyleParams) -> np.ndarray:
+        """(h, w) coverage of every line the style draws (outer and inner, where on)."""
+        return self.outer(params) | self.inner(params)
+
+    def fill(self, params: StyleParams) -> np.ndarray:
+        """(h, w) coverage of the foreground."""
+        return self.passes.foreground
+
+    def ink(self, pairs, params: StyleParams) -> np.ndarray:
+        """(h, w) coverage of lines given as marked pairs (``neighbours.mark_pairs``' input)."""
+        from .neighbours import mark_pairs
+        return widen(mark_pairs(self.passes.shape, pairs), params.line_width)
 
 
-def _render_crop(shared: _SharedWork, params: StyleParams, out: np.ndarray) -> None:
-    """Draw the style into every pixel of ``out``, the (h, w, 4) canvas over the cropped passes."""
-    passes = shared.passes
-    if isinstance(params, ToonParams) and not isinstance(params, SketchParams):
-        shared.paint_toon(params, out[..., :3])
-        if not params.transparent:
-            out[..., 3] = 1.0
-            return
-        drawn = passes.foreground | _lines(shared, params)
-    else:
-        if isinstance(params, SketchParams):
-            toon = shared.paint_toon(params, planar(passes.shape))
-            ink = colour_change_ink(toon, threshold=params.threshold)
-            drawn = widen(ink, params.line_width)
-        elif isinstance(params, PenParams):
-            drawn = widen(pen_ink(
-                shared.shading(params).intensity,
-                passes.foreground,
-                layers=params.layers,
-                white_threshold=params.white_threshold,
-                break_threshold=params.break_threshold,
-                curve=params.curve,
-            ), params.line_width) | _lines(shared, params)
-        else:  # pragma: no cover - every StyleParams subclass is handled above
-            raise ParameterError(f"no renderer for {type(params).__name__}")
-        paper = np.logical_not(drawn).astype(np.float32)  # black ink on white
-        for c in range(3):
-            out[..., c] = paper
-    if params.transparent:
-        out[..., 3] = drawn
-        for c in range(3):
-            np.copyto(out[..., c], np.float32(0), where=~drawn)
-    else:
-        out[..., 3] = 1.0
-
-
-def _lines(shared: _SharedWork, params: StyleParams) -> np.ndarray:
-    mask = np.zeros(shared.passes.shape, bool)
-    if params.outer_lines:
-        mask |= shared.outer(params)
-    if params.inner_lines:
-        mask |= shared.inner(params)
-    return mask
+_SharedWork = SharedWork  # the name older code used

@@ -89,3 +89,32 @@ def toon_colour(
                               where=albedo_lum > 0)
         out[np.unravel_index(unlit, bands.shape)] = srgb_encode(albedo_unlit * hue_scale[:, None])
     return out
+
+
+# The toon style's entry in the style table (see toon_core/styles/stylize.py).
+
+from . import compose  # noqa: E402
+from .params import ToonParams  # noqa: E402
+from .registry import register_style  # noqa: E402
+
+
+def paint(work, params: ToonParams, out: np.ndarray) -> np.ndarray:
+    """The toon colour with its lines, over white, into ``out`` (h, w, 3); returns ``out``."""
+    lit = work.shading(params)
+    bands = band_index_of_luminance(lit.lit_luminance, params.layers)
+    rgb = toon_colour(lit.colour, bands, work.passes.albedo, layers=params.layers,
+                      colour_mode=params.colour_mode, shaded_luminance=lit.colour_luminance,
+                      foreground=work.passes.foreground, out=out)
+    return compose.lines_over_colour(rgb, fill=work.fill(params), outer=work.outer(params),
+                                     inner=work.inner(params), inner_darkness=params.inner_line_darkness,
+                                     debug=params.debug)
+
+
+def draw(work, params: ToonParams, out: np.ndarray) -> None:
+    """The toon style into the (h, w, 4) canvas ``out``."""
+    paint(work, params, out[..., :3])
+    compose.toon_alpha(out, fill=work.fill(params), outer=work.outer(params), inner=work.inner(params),
+                       transparent=params.transparent)
+
+
+register_style(ToonParams, draw=draw)
