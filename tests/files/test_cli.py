@@ -125,10 +125,17 @@ def test_an_output_that_is_an_input_is_refused(frames, tmp_path):
     assert copy.read_bytes() == (frames / "shot_0001.exr").read_bytes()
 
 
-def test_an_unwritable_output_fails_cleanly(frames, tmp_path):
-    result = run("stylize", frames / "shot_0001.exr", "-o", tmp_path / "missing_folder" / "a.png")
-    assert result.returncode == 1 and "does not exist" in result.stderr
-    if os.geteuid() != 0:  # root can write anywhere; the folder check above covers CI
+def test_a_missing_output_folder_is_created_and_a_file_in_the_way_is_named(frames, tmp_path):
+    result = run("stylize", frames / "shot_0001.exr", "-o", tmp_path / "new" / "deeper" / "a.png")
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "new" / "deeper" / "a.png").is_file()
+    folder = run("stylize", frames / "shot_####.exr", "--frames", "1-2", "-o", f"{tmp_path / 'newdir'}/")
+    assert folder.returncode == 0, folder.stderr
+    assert sorted(p.name for p in (tmp_path / "newdir").iterdir()) == ["shot_0001_toon.png", "shot_0002_toon.png"]
+    (tmp_path / "plain").write_text("a file")
+    through = run("stylize", frames / "shot_0001.exr", "-o", tmp_path / "plain" / "a.png")
+    assert through.returncode == 2 and f"{tmp_path / 'plain'} is a file, not a folder" in through.stderr
+    if os.geteuid() != 0:  # root can write anywhere
         locked = tmp_path / "locked"
         locked.mkdir(mode=0o500)
         assert run("stylize", frames / "shot_0001.exr", "-o", locked / "a.png").returncode == 1
@@ -150,11 +157,19 @@ def test_pass_map_flags_read_other_renderers(tmp_path):
     assert read_png(tmp_path / "b.png").shape == (32, 48, 4)
 
 
-def test_a_progress_bar_appears_only_on_a_terminal(frames, tmp_path):
+def test_a_progress_bar_on_a_terminal_and_a_line_per_frame_otherwise(frames, tmp_path):
+    import fcntl
+    import struct
+    import termios
+
     args = [*TOON_CORE, "stylize", str(frames / "shot_####.exr"), "--frames", "1-3", "-o", str(tmp_path / "p_####.png")]
     piped = subprocess.run(args, capture_output=True, text=True)
-    assert piped.returncode == 0 and "[" not in piped.stderr
+    assert piped.returncode == 0, piped.stderr
+    lines = [line for line in piped.stderr.splitlines() if line.startswith("frame")]
+    assert len(lines) == 3 and "\r" not in piped.stderr
+    assert lines[1].startswith("frame     2  stylize") and lines[1].endswith(f"-> {tmp_path / 'p_0002.png'}")
     leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
     with subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=follower) as process:
         os.close(follower)
         output = b""
@@ -167,4 +182,5 @@ def test_a_progress_bar_appears_only_on_a_terminal(frames, tmp_path):
                 break
             output += chunk
     os.close(leader)
-    assert process.returncode == 0 and b"3/3 frames" in output and b"\r[" in output
+    assert process.returncode == 0 and b"3/3 frames" in output and b"\r" in output
+    assert b"frame     2  stylize" not in output  # the bar replaces the lines

@@ -25,6 +25,9 @@ EXR_MAGIC = b"\x76\x2f\x31\x01"
 _VECTOR_SUFFIXES = (("X", "Y", "Z"), ("R", "G", "B"))
 
 
+DEFAULT_MAX_PIXELS = 2**30  # pixels x channels decoded at most by default: 1.07 G values, 4.3 GB as float32
+
+
 @dataclass(frozen=True)
 class ExrContents:
     """What an EXR holds: channels by full name (file order), headers merged, layer names."""
@@ -33,52 +36,151 @@ class ExrContents:
     header: dict
     size: tuple[int, int]  # (width, height) of the first part
     chunk_counts: list[int]  # chunks of each part, in file order
+    path: str = ""
 
 
-def read_exr(path: str | os.PathLike, *, header_only: bool = False) -> ExrContents:
-    """Every channel of every part of an EXR file, by name.  Raises PassError on bad files."""
+def read_exr(path: str | os.PathLike, *, header_only: bool = False,
+             max_pixels: int | None = DEFAULT_MAX_PIXELS) -> ExrContents:
+    """Every channel of every part of an EXR file, by name.  Raises PassError on bad files.
+
+    The headers are read and checked first: a file that is not a regular file
+    (a folder, a FIFO, a device: never opened), unreadable, damaged (any
+    exception from OpenEXR or from decoding its names), holding several views,
+    or declaring more than ``max_pixels`` decoded values (pixels x channels,
+    summed over parts; None for no limit) is refused with a one-line PassError
+    before any pixel memory is allocated.  Running out of memory while decoding
+    is reported as such, not as a damaged file.
+    """
     import OpenEXR
 
     path = Path(path)
-    if not path.exists():
-        raise PassError(f"{path}: no such file")
-    if path.is_dir():
-        raise PassError(f"{path} is a folder, not an EXR file")
-    with open(path, "rb") as handle:
-        magic = handle.read(4)
+    _check_readable(path)
+    try:
+        with open(path, "rb") as handle:
+            magic = handle.read(4)
+    except OSError as error:
+        raise PassError(f"{path}: cannot read it: {error.strerror or error}") from None
     if magic != EXR_MAGIC:
         raise PassError(f"{path} is not an OpenEXR file (render to OpenEXR MultiLayer in Blender)")
     try:
-        with OpenEXR.File(str(path), separate_channels=True, header_only=header_only) as exr:
-            channels: dict[str, np.ndarray] = {}
-            header: dict = {}
-            size = None
-            chunk_counts = []
+        with OpenEXR.File(str(path), separate_channels=True, header_only=True) as exr:
+            headers = [dict(part.header) for part in exr.parts]
+            declared = [[str(c.name) for c in header.get("channels", [])] for header in headers]
+            windows = [_window(header["dataWindow"]) for header in headers]
+            chunk_counts = [int(header.get("chunkCount", 0)) for header in headers]
+    except MemoryError:
+        raise PassError(f"{path}: out of memory reading the header (damaged header?)") from None
+    except Exception as error:  # noqa: BLE001 - whatever a damaged header makes OpenEXR (or us) raise
+        raise PassError(f"{path}: cannot read it as OpenEXR (truncated or damaged header?): {_reason(error)}") from None
+    if not headers:
+        raise PassError(f"{path}: cannot read it as OpenEXR: no parts in the file")
+    _check_views(path, headers, declared)
+    values = sum(w * h * len(names) for (w, h), names in zip(windows, declared))
+    if max_pixels is not None and values > max_pixels:
+        width, height = windows[0]
+        raise PassError(
+            f"{path}: declares {width}x{height} pixels x {sum(map(len, declared))} channels = "
+            f"{values / 1e9:.2f} G values ({values * 4 / 1e9:.1f} GB decoded), over the limit of "
+            f"{max_pixels / 1e9:.2f} G; if the file is right, raise the limit (--max-pixels, max_pixels=)"
+        )
+    header: dict = {}
+    for part_header in headers:
+        for key, value in part_header.items():
+            header.setdefault(key, value)
+    size = windows[0]
+    channels: dict[str, np.ndarray] = {}
+    if header_only:
+        for names in declared:
+            channels.update(dict.fromkeys(names))
+        return ExrContents(channels, header, size, chunk_counts, str(path))
+    try:
+        with OpenEXR.File(str(path), separate_channels=True) as exr:
             for part in exr.parts:
-                chunk_counts.append(int(part.header.get("chunkCount", 0)))
-                for key, value in part.header.items():
-                    header.setdefault(key, value)
-                if size is None:
-                    (x0, y0), (x1, y1) = part.header["dataWindow"]
-                    size = (int(x1 - x0 + 1), int(y1 - y0 + 1))
-                if header_only:
-                    channels.update(dict.fromkeys(c.name for c in part.header.get("channels", [])))
-                    continue
                 for name, channel in part.channels.items():
                     channels[name] = channel.pixels
-        if not header_only:
-            declared = read_exr(path, header_only=True).channels
-            if set(declared) != set(channels):
-                lost = ", ".join(sorted(set(declared) - set(channels))[:6])
-                raise PassError(
-                    f"{path}: the file is truncated or damaged (no pixel data for {lost}); "
-                    "render or copy it again"
-                )
-    except RuntimeError as error:
+    except MemoryError:
+        raise PassError(_out_of_memory(path, size, values)) from None
+    except Exception as error:  # noqa: BLE001
+        if _is_memory_error(error):
+            raise PassError(_out_of_memory(path, size, values)) from None
+        raise PassError(f"{path}: cannot read it as OpenEXR (truncated or damaged file?): {_reason(error)}") from None
+    expected = [name for names in declared for name in names]
+    if set(expected) != set(channels):
+        lost = ", ".join(sorted(set(expected) - set(channels))[:6])
         raise PassError(
-            f"{path}: cannot read it as OpenEXR (truncated or damaged file?): {error}"
-        ) from None
-    return ExrContents(channels=channels, header=header, size=size or (0, 0), chunk_counts=chunk_counts)
+            f"{path}: the file is truncated or damaged (no pixel data for {lost}); "
+            "render or copy it again"
+        )
+    return ExrContents(channels, header, size, chunk_counts, str(path))
+
+
+def _check_readable(path: Path) -> None:
+    """PassError unless ``path`` is an existing regular file (a FIFO would block, a device stream)."""
+    import stat
+
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise PassError(f"{path}: no such file") from None
+    except NotADirectoryError:
+        blocker = next((p for p in reversed(path.parents) if p.exists() and not p.is_dir()), path.parent)
+        raise PassError(f"{path}: no such file ({blocker} is a file, not a folder)") from None
+    except OSError as error:
+        raise PassError(f"{path}: cannot read it: {error.strerror or error}") from None
+    if stat.S_ISDIR(mode):
+        raise PassError(f"{path} is a folder, not an EXR file")
+    if not stat.S_ISREG(mode):
+        kind = "a FIFO (named pipe)" if stat.S_ISFIFO(mode) else "not a regular file"
+        raise PassError(f"{path} is {kind}, not an EXR file: copy the frame to a file first")
+
+
+def _window(box) -> tuple[int, int]:
+    (x0, y0), (x1, y1) = box
+    width, height = int(x1) - int(x0) + 1, int(y1) - int(y0) + 1
+    if width < 1 or height < 1:
+        raise ValueError(f"empty data window {width}x{height}")
+    return width, height
+
+
+def _check_views(path: Path, headers: list[dict], declared: list[list[str]]) -> None:
+    """Refuse multi-view (stereo) files: the parts or channels of two views share names."""
+    views = []
+    for header in headers:
+        multi = header.get("multiView")
+        if isinstance(multi, (list, tuple)) and len(multi) > 1:
+            views = [str(v) for v in multi]
+            break
+        view = header.get("view")
+        if view is not None and str(view) not in views:
+            views.append(str(view))
+    if len(views) > 1:
+        raise PassError(
+            f"{path}: holds {len(views)} views ({', '.join(views)}); toon-core reads single-view files: "
+            "write each view to its own file (Blender: Output Properties ▸ Views ▸ Views Format: Individual)"
+        )
+    seen: set[str] = set()
+    for names in declared:
+        twice = seen.intersection(names)
+        if twice:
+            raise PassError(f"{path}: the channel {sorted(twice)[0]!r} appears in two parts (damaged file?)")
+        seen.update(names)
+
+
+def _is_memory_error(error: BaseException) -> bool:
+    text = str(error).lower()
+    return "bad_alloc" in text or "out of memory" in text or "cannot allocate" in text
+
+
+def _out_of_memory(path: Path, size: tuple[int, int], values: int) -> str:
+    return (
+        f"{path}: out of memory decoding {size[0]}x{size[1]} pixels ({values / 1e6:.0f} M values, "
+        f"{values * 4 / 1e9:.1f} GB): close other programs, or process fewer frames at once (--jobs)"
+    )
+
+
+def _reason(error: BaseException) -> str:
+    text = " ".join(str(error).split()) or "no detail"
+    return text if isinstance(error, RuntimeError) else f"{type(error).__name__}: {text}"
 
 
 def blender_layers(channel_names) -> dict[str, dict[str, str]]:
@@ -104,7 +206,7 @@ def blender_layers(channel_names) -> dict[str, dict[str, str]]:
 
 def describe_roles(contents: ExrContents, *, layer: str | None = None, pass_map=None) -> dict[str, list[str]]:
     """Role -> channel names that :func:`read_passes` would use (roles found only)."""
-    return _find_roles(contents, "", layer, pass_map)[0]
+    return _find_roles(contents, contents.path, layer, pass_map)[0]
 
 
 def read_passes(
@@ -113,6 +215,7 @@ def read_passes(
     layer: str | None = None,
     pass_map: dict[str, str] | None = None,
     normal_space: str = "world",
+    max_pixels: int | None = DEFAULT_MAX_PIXELS,
 ) -> Passes:
     """Read one frame's passes from a multilayer OpenEXR.
 
@@ -125,16 +228,20 @@ def read_passes(
         or the prefix of ``.X/.Y/.Z`` or ``.R/.G/.B`` channels.  Roles not in the map
         are looked up under Blender's names.
     normal_space : "world" (Blender) or "camera" (+Z towards the viewer).
+    max_pixels : largest decoded size accepted, in pixels x channels (None: no limit);
+        checked from the header before any pixel is decoded.
 
-    The file's ``worldToCamera`` attribute, when present, becomes ``world_to_camera``.
+    The file's ``worldToCamera`` attribute, when present, becomes ``world_to_camera``
+    (a PassError if it is not a 4x4 matrix).  Every problem with the file is a
+    PassError naming it (see :func:`read_exr`).
     """
-    contents = read_exr(path)
+    contents = read_exr(path, max_pixels=max_pixels)
     found, layer_name = _find_roles(contents, str(path), layer, pass_map)
     arrays = _role_arrays(contents, found)
     missing = [role for role in REQUIRED_ROLES if role not in arrays]
     if missing:
         raise PassError(_missing_message(path, missing, contents, layer_name))
-    matrix = contents.header.get("worldToCamera")
+    matrix = _camera_matrix(path, contents.header.get("worldToCamera"))
     return Passes(
         depth=arrays["depth"],
         normal=arrays["normal"],
@@ -145,10 +252,27 @@ def read_passes(
         emission=arrays.get("emission"),
         object_id=arrays.get("object_id"),
         material_id=arrays.get("material_id"),
-        world_to_camera=None if matrix is None else np.asarray(matrix, dtype=np.float32),
+        world_to_camera=matrix,
         normal_space=normal_space,
         source=str(path),
     )
+
+
+def _camera_matrix(path, value) -> np.ndarray | None:
+    """The ``worldToCamera`` attribute as a float32 4x4 matrix, or None; PassError if it is something else."""
+    if value is None:
+        return None
+    try:
+        matrix = np.asarray(value, dtype=np.float32)
+    except (TypeError, ValueError):
+        matrix = None
+    if matrix is None or matrix.shape != (4, 4) or not np.isfinite(matrix).all():
+        kind = "text" if isinstance(value, (str, bytes)) else f"{type(value).__name__}"
+        raise PassError(
+            f"{path}: its worldToCamera attribute is {kind}, not a 4x4 matrix of numbers; "
+            "write it as an m44f (toon_core.add_header_attributes) or remove it"
+        )
+    return matrix
 
 
 def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):

@@ -1,0 +1,66 @@
+"""The per-frame work of ``toon-core stylize``: read one EXR, write every style.
+
+:class:`StylizeWork` is the picklable callable that :func:`toon_core.batch.runner.run_jobs`
+runs for each :class:`~toon_core.batch.jobs.FrameJob`, in this process, in pool
+workers or on Dask workers.  A batch render uses it after rendering a frame's
+passes to ``job.source``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from dataclasses import dataclass
+from typing import Mapping
+
+from ..io.exr import DEFAULT_MAX_PIXELS
+from ..styles.params import StyleParams
+from .jobs import FrameJob, FrameResult
+
+
+@dataclass(frozen=True)
+class StylizeWork:
+    """``work(job)``: read ``job.source`` once, stylize it in every style, write each output.
+
+    styles : style name -> parameters, e.g. from
+        :func:`toon_core.batch.style_flags.style_params_from_args`; the keys are
+        those of ``job.outputs``.
+    layer, pass_map, normal_space : as :func:`toon_core.read_passes`.
+    bit_depth : PNG bits per channel (8 or 16).
+    max_pixels : largest decoded size accepted, in pixels x channels (checked
+        from the header before anything is allocated).
+
+    Returns a FrameResult (``timings={"stylize": seconds}``).  A frame's images
+    are written all together or not at all: if one output fails, the ones
+    already written for that frame are removed again, so ``--skip-existing``
+    redoes the frame.  Exceptions propagate (the runner turns them into a
+    failed result).
+    """
+
+    styles: Mapping[str, StyleParams]
+    layer: str | None = None
+    pass_map: Mapping[str, str] | None = None
+    normal_space: str = "world"
+    bit_depth: int = 8
+    max_pixels: int = DEFAULT_MAX_PIXELS
+
+    def __call__(self, job: FrameJob) -> FrameResult:
+        from ..io.exr import read_passes
+        from ..io.image_io import write_image
+        from ..styles.stylize import stylize_many
+
+        started = time.perf_counter()
+        passes = read_passes(job.source, layer=self.layer, pass_map=dict(self.pass_map) if self.pass_map else None,
+                             normal_space=self.normal_space, max_pixels=self.max_pixels)
+        images = stylize_many(passes, {style: self.styles[style] for style in job.outputs})
+        written = []
+        try:
+            for style, path in job.outputs.items():
+                written.append(write_image(path, images[style], bit_depth=self.bit_depth))
+        except BaseException:
+            for path in written:
+                with contextlib.suppress(OSError):
+                    path.unlink()
+            raise
+        seconds = time.perf_counter() - started
+        return FrameResult(job, seconds=seconds, timings={"stylize": seconds})
