@@ -45,6 +45,7 @@ import bpy
 import numpy as np
 
 from toon_core import ToonError
+from toon_core.camera import openexr_matrices
 from toon_core.io.exr import add_header_attributes
 
 __all__ = [
@@ -79,20 +80,6 @@ FILM_TRANSPARENT = "Transparent Film"
 """Name :func:`enable_passes` reports for ``render.film_transparent`` (coverage in Combined's alpha)."""
 
 _ENGINE_ADVICE = "set Render Properties ▸ Render Engine to Cycles or EEVEE"
-
-# Clip space of Blender's (OpenGL) projection -> OpenEXR NDC, column vectors:
-# x' = (x/w + 1) / 2, y' = (1 - y/w) / 2, z' = (z/w + 1) / 2, w' = w.
-_CLIP_TO_NDC = np.array(
-    [
-        [0.5, 0.0, 0.0, 0.5],
-        [0.0, -0.5, 0.0, 0.5],
-        [0.0, 0.0, 0.5, 0.5],
-        [0.0, 0.0, 0.0, 1.0],
-    ]
-)
-# Blender camera space (right-handed, looks down -Z) -> OpenEXR's (left-handed, +Z).
-_FLIP_Z = np.diag([1.0, 1.0, -1.0, 1.0])
-
 
 # --------------------------------------------------------------------------
 # Blender 4.x / 5.x differences
@@ -330,16 +317,8 @@ def camera_matrices(scene) -> tuple[np.ndarray, np.ndarray]:
             scale_y=render.pixel_aspect_y,
         )
     )
-    camera_to_world = np.array(camera.matrix_world)
-    # Blender renders through the camera's rotation and location only, not its scale.
-    camera_to_world[:3, :3] /= np.linalg.norm(camera_to_world[:3, :3], axis=0)
-    view = np.linalg.inv(camera_to_world)  # Blender camera space: -Z forward
-    world_to_camera = _FLIP_Z @ view
-    world_to_ndc = _CLIP_TO_NDC @ projection @ view
-    return (
-        np.ascontiguousarray(world_to_camera.T, dtype=np.float32),
-        np.ascontiguousarray(world_to_ndc.T, dtype=np.float32),
-    )
+    # The algebra (scale removed, Z flipped, clip space to NDC) is toon_core's.
+    return openexr_matrices(np.array(camera.matrix_world), projection)
 
 
 def _resolution(render) -> tuple[int, int]:

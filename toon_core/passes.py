@@ -11,6 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .camera import crop_world_to_ndc
 from .colour import planar
 from .errors import PassError
 from .pass_roles import PASSES_ROLES
@@ -54,6 +55,9 @@ class Passes:
         Material identity, as ``object_id``.
     world_to_camera : (4, 4) array, optional
         OpenEXR's ``worldToCamera``: row vectors, camera looks down +Z.
+    world_to_ndc : (4, 4) array, optional
+        OpenEXR's ``worldToNDC``: row vectors, then divide by w; x right and y down
+        over [0, 1] of these passes (a crop gets its own, see :mod:`toon_core.camera`).
 
     The arrays given are never modified; they are converted to float32
     (copied only when needed) and NaN/inf are treated as background.
@@ -69,6 +73,7 @@ class Passes:
     object_id: np.ndarray | None = None
     material_id: np.ndarray | None = None
     world_to_camera: np.ndarray | None = None
+    world_to_ndc: np.ndarray | None = None
     normal_space: str = "world"
     source: str = field(default="", compare=False)
 
@@ -96,11 +101,12 @@ class Passes:
         if self.normal_space not in NORMAL_SPACES:
             raise PassError(f"normal_space must be one of {NORMAL_SPACES}, got {self.normal_space!r}")
         converted["normal"] = _unit_normals(converted["normal"])
-        if self.world_to_camera is not None:
-            matrix = np.asarray(self.world_to_camera, dtype=np.float32)
-            if matrix.shape != (4, 4) or not np.isfinite(matrix).all():
-                raise PassError(f"world_to_camera must be a finite 4x4 matrix, got shape {matrix.shape}")
-            converted["world_to_camera"] = matrix
+        for name in ("world_to_camera", "world_to_ndc"):
+            if getattr(self, name) is not None:
+                matrix = np.asarray(getattr(self, name), dtype=np.float32)
+                if matrix.shape != (4, 4) or not np.isfinite(matrix).all():
+                    raise PassError(f"{name} must be a finite 4x4 matrix, got shape {matrix.shape}")
+                converted[name] = matrix
         for name, value in converted.items():
             object.__setattr__(self, name, value)
 
@@ -156,6 +162,10 @@ def _cropped(passes: Passes, rows: slice, cols: slice) -> Passes:
         value = getattr(passes, name)
         object.__setattr__(result, name, None if value is None else value[rows, cols])
     object.__setattr__(result, "world_to_camera", passes.world_to_camera)
+    ndc = passes.world_to_ndc
+    if ndc is not None:  # NDC [0, 1] spans the crop
+        ndc = crop_world_to_ndc(ndc, passes.shape, rows, cols)
+    object.__setattr__(result, "world_to_ndc", ndc)
     object.__setattr__(result, "normal_space", passes.normal_space)
     object.__setattr__(result, "source", passes.source)
     if "foreground" in passes.__dict__:
