@@ -1,6 +1,7 @@
 # make demo : set everything up, render every sample scene in every style into out/
 # make test : set everything up, run the whole test suite (both supported Blenders)
-.PHONY: demo test venv venv45 bench clean print-pythons
+# make install : put toon-core on PATH (a link in $(BINDIR) to the venv's command)
+.PHONY: demo test venv venv45 bench clean print-pythons install
 
 # Blender 5.2 LTS needs Python 3.13; Blender 4.5 LTS needs Python 3.11.
 # The first candidate that really runs that version (a pyenv shim may exist but fail).
@@ -21,14 +22,14 @@ $(VENV)/.installed: pyproject.toml
 	@test -n "$(PYTHON313)" || { echo "Python 3.13 is needed for Blender 5.2 (bpy). Install it (e.g. 'pyenv install 3.13') or set PYTHON313=/path/to/python3.13"; exit 2; }
 	$(PYTHON313) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install -q --upgrade pip
-	$(VENV)/bin/python -m pip install -q "$(BPY_5)" -e ".[test]"
+	$(VENV)/bin/python -m pip install -q "$(BPY_5)" -e ".[test,farm]"
 	touch $@
 
 $(VENV45)/.installed: pyproject.toml
 	@test -n "$(PYTHON311)" || { echo "Python 3.11 is needed for Blender 4.5 (bpy). Install it or set PYTHON311=/path/to/python3.11"; exit 2; }
 	$(PYTHON311) -m venv $(VENV45)
 	$(VENV45)/bin/python -m pip install -q --upgrade pip
-	$(VENV45)/bin/python -m pip install -q "$(BPY_4)" "numpy<2" -e ".[test]"
+	$(VENV45)/bin/python -m pip install -q "$(BPY_4)" "numpy<2" -e ".[test,farm]"
 	touch $@
 
 demo: venv
@@ -37,6 +38,12 @@ demo: venv
 test: venv venv45
 	$(VENV)/bin/python -m pytest -q tests
 	$(VENV45)/bin/python -m pytest -q tests/blender
+
+BINDIR ?= $(HOME)/.local/bin
+install: venv
+	mkdir -p "$(BINDIR)"
+	ln -sf "$(abspath $(VENV))/bin/toon-core" "$(BINDIR)/toon-core"
+	@echo "toon-core -> $(BINDIR)/toon-core (put $(BINDIR) on PATH if it is not; or: . $(VENV)/bin/activate)"
 
 bench: venv
 	$(VENV)/bin/python scripts/bench_core.py

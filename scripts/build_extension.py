@@ -4,7 +4,8 @@
 
 Steps: build ``toon_core`` as a wheel (``pip wheel --no-deps`` of this
 repository); download OpenEXR wheels from PyPI for every platform and for the
-Python of every supported Blender (3.11 for Blender 4.2-5.0, 3.13 for 5.1+);
+Python of every supported Blender (3.11 for Blender 4.2-5.0, 3.13 for 5.1+),
+and the pure-Python wheels of toon_core's other dependencies (tqdm, fileseq);
 stage ``blender_addon/`` with those wheels listed in its manifest; run
 Blender's own extension tool (``blender_ext.py build --split-platforms``,
 found in the installed ``bpy`` wheel) and ``blender_ext.py validate`` on each
@@ -27,6 +28,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 ADDON = ROOT / "blender_addon"
 OPENEXR_VERSION = "3.5.3"
+# toon_core's pure-Python dependencies, one py3-none-any wheel each for every platform.
+PURE_WHEELS = {"tqdm": "4.70.1", "fileseq": "3.4.0"}
 PYTHON_VERSIONS = ("3.11", "3.13")  # Blender 4.2-5.0, Blender 5.1+
 
 # Blender platform -> (pip --platform, suffix of the matching wheel file names).
@@ -85,6 +88,21 @@ def openexr_wheel(cache: Path, platform: str, python: str, version: str) -> Path
     return found[-1]
 
 
+def pure_wheel(cache: Path, name: str, version: str) -> Path:
+    """The py3-none-any wheel of a pure-Python package, downloaded once into ``cache``."""
+    def cached():
+        return sorted(p for p in cache.glob("*-py3-none-any.whl")
+                      if p.name.lower().startswith(f"{name.lower()}-{version}-"))
+
+    if not cached():
+        run([sys.executable, "-m", "pip", "download", "-q", "--no-deps", "--only-binary=:all:",
+             "-d", cache, f"{name}=={version}"])
+    found = cached()
+    if not found:
+        raise SystemExit(f"no pure-Python wheel of {name} {version}")
+    return found[-1]
+
+
 def stage(staging: Path, wheels: list[Path], platforms: list[str]) -> Path:
     """Copy the add-on and write a manifest that lists the wheels and platforms."""
     if staging.exists():
@@ -118,6 +136,7 @@ def build(dist: Path, *, blender_ext: Path, cache: Path, platforms: list[str],
     core_dir = build_dir / "core-wheel"
     shutil.rmtree(core_dir, ignore_errors=True)
     wheels = [toon_core_wheel(core_dir)]
+    wheels += [pure_wheel(cache, name, version) for name, version in PURE_WHEELS.items()]
     wheels += [openexr_wheel(cache, platform, python, openexr_version)
                for platform in platforms for python in PYTHON_VERSIONS]
     manifest = tomllib.loads((ADDON / "blender_manifest.toml").read_text())

@@ -34,7 +34,8 @@ WHEEL_PLATFORM = {  # Blender platform -> what the OpenEXR wheel file name ends 
     "macos-arm64": "macosx_11_0_arm64.whl",
     "macos-x64": "macosx_10_15_x86_64.whl",
 }
-NOT_BUNDLED = ("toon_core", "openexr", "imath", "__editable__")
+NOT_BUNDLED = ("toon_core", "openexr", "imath", "tqdm", "fileseq", "__editable__")
+PURE_WHEELS = ("wheels/fileseq-3.4.0-py3-none-any.whl", "wheels/tqdm-4.70.1-py3-none-any.whl")
 
 
 SCRIPTS = Path(bpy.utils.system_resource("SCRIPTS"))  # <site-packages>/bpy/<version>/scripts
@@ -71,6 +72,7 @@ def test_one_zip_per_platform_with_its_wheels(zips):
         suffix = WHEEL_PLATFORM[blender_platform]
         assert wheels == sorted([
             "wheels/toon_core-0.1.0-py3-none-any.whl",
+            *PURE_WHEELS,  # toon_core's pure-Python dependencies
             *(n for n in wheels if n.startswith("wheels/openexr-")),
         ])
         openexr = sorted(n for n in wheels if n.startswith("wheels/openexr-"))
@@ -107,7 +109,7 @@ INSTALL_AND_USE = textwrap.dedent("""
     sys.path.append(sys.argv[1])  # bpy and NumPy only: no toon_core, no OpenEXR
     zip_path, out = sys.argv[2], sys.argv[3]
     report = {}
-    for name in ("toon_core", "OpenEXR"):
+    for name in ("toon_core", "OpenEXR", "tqdm", "fileseq"):
         try:
             __import__(name)
             report[name + "_before"] = "importable"
@@ -120,8 +122,12 @@ INSTALL_AND_USE = textwrap.dedent("""
         filepath=zip_path, repo_id="user_default", enable_on_install=True, no_prefs=True)
     report["enabled"] = "bl_ext.user_default.toon_render" in bpy.context.preferences.addons
 
-    import OpenEXR, toon_core
+    import OpenEXR, toon_core, tqdm, fileseq
     report["toon_core"], report["OpenEXR"] = toon_core.__file__, OpenEXR.__file__
+    report["tqdm"], report["fileseq"] = tqdm.__file__, fileseq.__file__
+    from toon_core.io.frames import parse_frames
+    from toon_core.batch.progress import Progress
+    report["frames"] = parse_frames("1-5x2,9")
 
     scene = bpy.context.scene
     for obj in list(bpy.data.objects):
@@ -167,10 +173,13 @@ def test_installed_zip_enables_and_works_with_its_bundled_wheels(zips, tmp_path)
     assert result.returncode == 0 and out.exists(), result.stdout + result.stderr
     report = json.loads(out.read_text())
     assert report["toon_core_before"] == report["OpenEXR_before"] == "missing"
+    assert report["tqdm_before"] == report["fileseq_before"] == "missing"
+    assert report["frames"] == [1, 3, 5, 9]
     assert report["installed"] and report["enabled"]
     local = user / "extensions" / ".local"
     assert Path(report["toon_core"]).is_relative_to(local), report["toon_core"]
-    assert Path(report["OpenEXR"]).is_relative_to(local), report["OpenEXR"]
+    for module in ("OpenEXR", "tqdm", "fileseq"):
+        assert Path(report[module]).is_relative_to(local), report[module]
     assert (user / "extensions" / "user_default" / "toon_render" / "blender_manifest.toml").is_file()
     assert report["setup"] == report["render"] == ["FINISHED"]
     assert report["size"] == [64, 48]
