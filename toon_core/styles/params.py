@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import InitVar, dataclass, field
 from typing import Any, ClassVar
 
@@ -222,8 +223,10 @@ def _checked(style: str, spec: ParameterSpec, value: Any) -> Any:
         if value not in spec.choices:
             raise ParameterError(f"{where} must be one of {', '.join(spec.choices)}, got {value!r}")
         return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # NumPy numbers are Real too
         raise ParameterError(f"{where} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{where} must be a finite number in [{spec.minimum:g}, {spec.maximum:g}], got {value!r}")
     if spec.kind == "int":
         if value != int(value):
             raise ParameterError(f"{where} must be a whole number, got {value!r}")

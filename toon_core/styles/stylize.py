@@ -91,6 +91,11 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     enough rows around it that every neighbourhood is complete: the result is the
     same as processing it whole.
     """
+    if not isinstance(styles, Mapping) or not styles:
+        raise ParameterError(
+            f"stylize_many needs a non-empty mapping of names to styles, e.g. {{'toon': 'toon', "
+            f"'lines': ToonParams(layers=3)}}, got {styles!r}"
+        )
     resolved = {name: _params(style, {}) for name, style in styles.items()}
     entries = {name: style_entry(params) for name, params in resolved.items()}
     height, width = passes.shape
