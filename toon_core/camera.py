@@ -153,11 +153,15 @@ def crop_world_to_ndc(world_to_ndc, shape: tuple[int, int], rows: slice, cols: s
     return np.ascontiguousarray(_matrix(world_to_ndc, "world_to_ndc") @ s, dtype=np.float32)
 
 
-def unprojection_coefficients(shape: tuple[int, int], world_to_camera, world_to_ndc):
+def unprojection_coefficients(shape: tuple[int, int], world_to_camera, world_to_ndc, *,
+                              origin: tuple[int, int] = (0, 0), frame_shape: tuple[int, int] | None = None):
     """Per-pixel ``(ax, bx, ay, by)`` with camera-space x = depth * ax + bx and y = depth * ay + by.
 
     At each pixel centre of an (H, W) image.  The arrays broadcast to (H, W):
     (1, W) and (H, 1) for every usual camera (no skew), (H, W) in general.  float32.
+    For a crop of a larger frame, give the frame's ``world_to_ndc``, its
+    ``frame_shape`` and the crop's ``origin`` (row, column): the result is then the
+    same bits as the frame's own coefficients at those pixels.
 
     Derivation: with Q = camera -> NDC (row vectors) and (u, v) the pixel centre's
     NDC, ``[x, y, d, 1] @ Q = (X, Y, Z, w)`` with u = X/w, v = Y/w is, for a known
@@ -165,9 +169,10 @@ def unprojection_coefficients(shape: tuple[int, int], world_to_camera, world_to_
     (u, v) only and whose right-hand side is linear in d; Cramer's rule solves them.
     """
     height, width = shape
+    frame_height, frame_width = shape if frame_shape is None else frame_shape
     q = camera_to_ndc(world_to_camera, world_to_ndc)
-    u = ((np.arange(width) + 0.5) / width)[None, :]
-    v = ((np.arange(height) + 0.5) / height)[:, None]
+    u = ((np.arange(origin[1], origin[1] + width) + 0.5) / frame_width)[None, :]
+    v = ((np.arange(origin[0], origin[0] + height) + 0.5) / frame_height)[:, None]
     a11, a12 = q[0, 0] - u * q[0, 3], q[1, 0] - u * q[1, 3]
     a21, a22 = q[0, 1] - v * q[0, 3], q[1, 1] - v * q[1, 3]
     # right-hand sides: d * alpha + beta

@@ -150,6 +150,20 @@ class Passes:
         rotation = self.world_to_camera[:3, :3] * np.array([1, 1, -1], dtype=np.float32)
         return _unit_normals(self.normal @ rotation)
 
+    @property
+    def origin(self) -> tuple[int, int]:
+        """(row, column) of the top-left pixel in the frame these passes were cropped from; (0, 0) if whole."""
+        return self.__dict__.get("_origin", (0, 0))
+
+    @property
+    def frame(self) -> tuple[tuple[int, int], np.ndarray | None]:
+        """((H, W), world_to_ndc) of the whole frame these passes were cropped from (their own if whole).
+
+        Per-pixel camera rays computed from it and :attr:`origin` are the same bits
+        in every crop of a frame.
+        """
+        return self.__dict__.get("_frame", (self.shape, self.world_to_ndc))
+
     def crop(self, rows: slice, cols: slice) -> "Passes":
         """The passes inside a rectangle (views, no copies)."""
         return _cropped(self, rows, cols)
@@ -166,6 +180,9 @@ def _cropped(passes: Passes, rows: slice, cols: slice) -> Passes:
     if ndc is not None:  # NDC [0, 1] spans the crop
         ndc = crop_world_to_ndc(ndc, passes.shape, rows, cols)
     object.__setattr__(result, "world_to_ndc", ndc)
+    (row, col), height, width = passes.origin, *passes.shape
+    result.__dict__["_origin"] = (row + rows.indices(height)[0], col + cols.indices(width)[0])
+    result.__dict__["_frame"] = passes.frame
     object.__setattr__(result, "normal_space", passes.normal_space)
     object.__setattr__(result, "source", passes.source)
     if "foreground" in passes.__dict__:

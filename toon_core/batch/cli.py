@@ -55,8 +55,8 @@ def cmd_stylize(args: argparse.Namespace) -> int:
 
         client = connect(args.scheduler)  # a usage error, before any work, if it is not there
     workers = worker_count(args.jobs, len(jobs))
-    if args.jobs > workers and client is None and len(jobs) > args.jobs:
-        print(f"--jobs {args.jobs}: using {workers} worker processes ({cpu_count()} CPUs)", file=sys.stderr)
+    if client is None and workers < min(args.jobs, len(jobs)):
+        print(f"--jobs {args.jobs}: using {workers} worker process(es) ({cpu_count()} CPUs)", file=sys.stderr)
     work = StylizeWork(styles, layer=args.layer, pass_map=pass_map, normal_space=args.normal_space,
                        bit_depth=args.bit_depth, max_pixels=args.max_pixels)
     progress = Progress(len(jobs))

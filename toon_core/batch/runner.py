@@ -250,7 +250,14 @@ class _ProcessPool:
             self._stop()
 
     def _start(self) -> "_Worker":
-        return _Worker(self.context, self.work)
+        # Start it with SIGINT and SIGTERM blocked: a Ctrl-C while it is still importing stays
+        # pending until it ignores SIGINT (no KeyboardInterrupt traceback from a worker).
+        blocked = {signal.SIGINT, signal.SIGTERM}
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+        try:
+            return _Worker(self.context, self.work)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
     def _stop(self) -> None:
         workers = list(self.idle) + list(self.busy)
@@ -318,6 +325,7 @@ def _worker_main(connection, work: Work, parent: int) -> None:
     """A pool worker: jobs in, results out, until None or the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     signal.signal(signal.SIGTERM, _raise_exit)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     _end_with_parent(parent)
     while True:
         try:

@@ -9,7 +9,11 @@ an explicit ``pass_map`` of roles to channel names.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import tempfile
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,6 +78,9 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False,
         raise PassError(f"{path}: cannot read it as OpenEXR (truncated or damaged header?): {_reason(error)}") from None
     if not headers:
         raise PassError(f"{path}: cannot read it as OpenEXR: no parts in the file")
+    odd = next((name for names in declared for name in names if not name.isprintable()), None)
+    if odd is not None:
+        raise PassError(f"{path}: the channel name {odd!r} has control characters (damaged header?)")
     _check_views(path, headers, declared)
     values = sum(w * h * len(names) for (w, h), names in zip(windows, declared))
     if max_pixels is not None and values > max_pixels:
@@ -93,8 +100,9 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False,
         for names in declared:
             channels.update(dict.fromkeys(names))
         return ExrContents(channels, header, size, chunk_counts, str(path))
+    said: list[str] = []  # what OpenEXR printed meanwhile (it reports some failures only there)
     try:
-        with OpenEXR.File(str(path), separate_channels=True) as exr:
+        with _output_captured(said), OpenEXR.File(str(path), separate_channels=True) as exr:
             for part in exr.parts:
                 for name, channel in part.channels.items():
                     channels[name] = channel.pixels
@@ -106,12 +114,66 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False,
         raise PassError(f"{path}: cannot read it as OpenEXR (truncated or damaged file?): {_reason(error)}") from None
     expected = [name for names in declared for name in names]
     if set(expected) != set(channels):
-        lost = ", ".join(sorted(set(expected) - set(channels))[:6])
+        missing = set(expected) - set(channels)
+        if _is_memory_error(" ".join(said)) or _cannot_allocate(windows, declared, missing):
+            raise PassError(_out_of_memory(path, size, values))
+        lost = ", ".join(sorted(missing)[:6])
+        detail = next((line.strip() for line in said if line.strip()), "")
         raise PassError(
-            f"{path}: the file is truncated or damaged (no pixel data for {lost}); "
-            "render or copy it again"
+            f"{path}: the file is truncated or damaged (no pixel data for {lost}"
+            f"{'; OpenEXR: ' + ' '.join(detail.split()) if detail else ''}); render or copy it again"
         )
     return ExrContents(channels, header, size, chunk_counts, str(path))
+
+
+@contextlib.contextmanager
+def _output_captured(lines: list[str]):
+    """Collect what C/C++ code prints on file descriptors 1 and 2 meanwhile (OpenEXR reports
+    some read failures only there, as text).  Main thread only: the descriptors belong to
+    the whole process, so another thread's output would be taken too."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        saved = [os.dup(1), os.dup(2)]
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 1)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            _flush_c_streams()
+            for fd, copy in zip((1, 2), saved):
+                os.dup2(copy, fd)
+                os.close(copy)
+            sink.seek(0)
+            lines.extend(sink.read(64 * 1024).decode("utf-8", "replace").splitlines())
+
+
+def _flush_c_streams() -> None:
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)  # C stdio buffers, where std::cout's text waits
+
+
+def _cannot_allocate(windows, declared, missing) -> bool:
+    """True if memory for a missing channel cannot be had now (OpenEXR then drops it silently)."""
+    for (width, height), names in zip(windows, declared):
+        if missing.intersection(names):
+            try:
+                np.empty((height, width), np.float32)
+            except MemoryError:
+                return True
+    return False
 
 
 def _check_readable(path: Path) -> None:
@@ -168,7 +230,8 @@ def _check_views(path: Path, headers: list[dict], declared: list[list[str]]) -> 
 
 def _is_memory_error(error: BaseException) -> bool:
     text = str(error).lower()
-    return "bad_alloc" in text or "out of memory" in text or "cannot allocate" in text
+    return any(sign in text for sign in ("bad_alloc", "out of memory", "memoryerror", "unable to allocate",
+                                         "cannot allocate"))
 
 
 def _out_of_memory(path: Path, size: tuple[int, int], values: int) -> str:
@@ -179,6 +242,8 @@ def _out_of_memory(path: Path, size: tuple[int, int], values: int) -> str:
 
 
 def _reason(error: BaseException) -> str:
+    if isinstance(error, UnicodeDecodeError):
+        return f"a name in its header is not UTF-8 text (byte 0x{error.object[error.start]:02x})"
     text = " ".join(str(error).split()) or "no detail"
     return text if isinstance(error, RuntimeError) else f"{type(error).__name__}: {text}"
 

@@ -250,3 +250,61 @@ PRESETS: dict[str, StyleParams] = {
     "sketch": SketchParams(),
     "pen": PenParams(),
 }
+
+
+HATCH_ANCHORS = ("surface", "screen")
+
+
+@dataclass(frozen=True, kw_only=True)
+class HatchParams(StyleParams):
+    """Hatch: pen-and-ink strokes whose density follows the tone, cross-hatched in the darks."""
+
+    style: ClassVar[str] = "hatch"
+
+    spacing: float = _param(
+        7.0, "Distance between parallel strokes on screen, in pixels.", minimum=2.0, maximum=64.0
+    )
+    angle: float = _param(
+        45.0, "Angle of the first strokes on screen, degrees counter-clockwise from horizontal.",
+        minimum=-180.0, maximum=180.0,
+    )
+    white_threshold: float = _param(
+        0.8, "Intensities at or above this stay blank (paper).", minimum=0.0, maximum=1.0
+    )
+    cross_level_1: float = _param(
+        0.55, "Below this intensity a second direction of strokes crosses the first at 90 degrees.",
+        minimum=0.0, maximum=1.0,
+    )
+    cross_level_2: float = _param(
+        0.3, "Below this intensity a third direction is added, at 45 degrees to both.",
+        minimum=0.0, maximum=1.0,
+    )
+    albedo_tone: bool = _param(
+        True, "The tone is the light times the surface colour's intensity (off: the light alone)."
+    )
+    anchor: str = _param(
+        "surface",
+        "surface: strokes stay on the surfaces when the camera moves (needs the camera: "
+        "worldToCamera and worldToNDC in the EXR; screen space without them); "
+        "screen: strokes fixed to the picture.",
+        choices=HATCH_ANCHORS,
+    )
+    contours: bool = _param(False, "Also draw the pen style's band contours on top.")
+    ink_r: float = _param(0.0, "Ink colour, red (display-referred).", minimum=0.0, maximum=1.0)
+    ink_g: float = _param(0.0, "Ink colour, green (display-referred).", minimum=0.0, maximum=1.0)
+    ink_b: float = _param(0.0, "Ink colour, blue (display-referred).", minimum=0.0, maximum=1.0)
+    paper_r: float = _param(1.0, "Paper colour, red (display-referred).", minimum=0.0, maximum=1.0)
+    paper_g: float = _param(1.0, "Paper colour, green (display-referred).", minimum=0.0, maximum=1.0)
+    paper_b: float = _param(1.0, "Paper colour, blue (display-referred).", minimum=0.0, maximum=1.0)
+
+    @property
+    def ink_colour(self) -> tuple[float, float, float]:
+        return (self.ink_r, self.ink_g, self.ink_b)
+
+    @property
+    def paper_colour(self) -> tuple[float, float, float]:
+        return (self.paper_r, self.paper_g, self.paper_b)
+
+
+STYLE_CLASSES[HatchParams.style] = HatchParams
+PRESETS["hatch"] = HatchParams()

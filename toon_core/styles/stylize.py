@@ -55,10 +55,12 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..passes import Passes
-from . import pen, sketch, toon  # noqa: F401  (style modules register themselves on import)
-from .intensity import Shading, resolve_shading, shade
-from .neighbours import widen
-from .outlines import inner_lines, outer_lines
+from . import hatch, pen, sketch, toon  # noqa: F401  (style modules register themselves on import)
+from .intensity import Shading, resolve_shading, shade, warn_if_uncoloured
+from .antialias import foreground_coverage, line_coverage
+from .compose import union
+from .neighbours import mark_pairs, widen
+from .outlines import HYSTERESIS_REACH, inner_line_pairs, outer_line_pairs, weak_threshold
 from .params import StyleParams, preset
 from .registry import style_entry
 
@@ -98,13 +100,14 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
         )
     resolved = {name: _params(style, {}) for name, style in styles.items()}
     entries = {name: style_entry(params) for name, params in resolved.items()}
+    warn_if_uncoloured(passes)  # black materials: say why, once per call
     height, width = passes.shape
     widest = max((p.line_width for p in resolved.values()), default=1)
     box = _foreground_box(passes.foreground, 1 + widest)
     canvases = {}
     for name, params in resolved.items():
         canvas = np.empty((height, width, 4), np.float32)
-        background = (0, 0, 0, 0) if params.transparent else (1, 1, 1, 1)
+        background = (0, 0, 0, 0) if params.transparent else (*getattr(params, "paper_colour", (1, 1, 1)), 1)
         if box is None:
             canvas[...] = background
         else:
