@@ -26,6 +26,13 @@ def camera_rays(width: int, height: int, *, fov_degrees: float = 50.0) -> np.nda
     return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
 
 
+def pinhole_world_to_ndc(width: int, height: int, *, fov_degrees: float = 50.0) -> np.ndarray:
+    """(4, 4) ``worldToNDC`` of :func:`camera_rays`' camera (at the origin, looking down -Z)."""
+    from .camera import openexr_matrices, perspective_projection
+
+    return openexr_matrices(np.eye(4), perspective_projection(width, height, fov_degrees=fov_degrees))[1]
+
+
 def _sphere(rays, centre, radius):
     """Ray distance to a sphere (inf where missed) and the hit normals."""
     centre = np.asarray(centre, np.float32)
@@ -104,5 +111,6 @@ def still_life(width: int = 320, height: int = 240) -> Passes:
         alpha=hit.astype(np.float32),
         object_index=index,
         world_to_camera=world_to_camera,
+        world_to_ndc=pinhole_world_to_ndc(width, height),
         source="synthetic still life",
     )
