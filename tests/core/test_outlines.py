@@ -132,7 +132,7 @@ def test_debug_paints_outer_red_inner_green_outer_wins():
 def test_toon_lines_black_outside_darkened_inside():
     depth = step_depth()
     passes = flat_passes(depth, normal=crease_normals(60, column=4))
-    rgba = toon_core.stylize(passes, "toon", shading="flat")
+    rgba = toon_core.stylize(passes, "toon", shading="flat", antialias=False)  # whole-pixel lines
     assert np.all(rgba[:, 7, :3] == 0)
     body = rgba[0, 1, :3]
     assert rgba[:, 3, :3] == pytest.approx(np.broadcast_to(body * 0.3, (H, 3)), abs=1e-6)
@@ -141,7 +141,21 @@ def test_toon_lines_black_outside_darkened_inside():
 @pytest.mark.parametrize("width", [1, 2, 3, 5])
 def test_every_line_is_line_width_pixels_wide(width):
     passes = flat_passes(step_depth())
-    rgba = toon_core.stylize(passes, "toon", shading="flat", line_width=width, inner_lines=False)
+    rgba = toon_core.stylize(passes, "toon", shading="flat", line_width=width, inner_lines=False,
+                             antialias=False)
     black = np.all(rgba[..., :3] == 0, axis=-1)
     assert (black[H // 2].sum()) == width  # across the vertical line, away from the ends
     assert black.any(axis=1).all()
+
+
+@pytest.mark.parametrize("width", [1, 2, 3, 5])
+def test_anti_aliased_lines_carry_line_width_pixels_of_ink_a_quarter_pixel_on_the_nearer_side(width):
+    passes = flat_passes(step_depth())  # the step lies between columns 7 (near) and 8
+    rgba = toon_core.stylize(passes, "toon", shading="flat", line_width=width, inner_lines=False)
+    body = rgba[H // 2, 0, 0]
+    ink = 1 - rgba[H // 2, :, 0] / body  # 0 on the flat colour, 1 on black
+    assert ink.sum() == pytest.approx(width, abs=1e-5)
+    centre = (ink * np.arange(W)).sum() / ink.sum()
+    assert centre == pytest.approx(7.5 - 0.25, abs=1e-5)
+    assert ((ink > 0) & (ink < 1)).sum() == 2  # soft on both sides, solid between
+    assert np.all(rgba[:, :, :3] == rgba[H // 2, :, :3]), "the same in every row"

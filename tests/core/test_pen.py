@@ -17,7 +17,8 @@ def ink_columns(rgba):
 
 def test_near_white_stays_blank_and_darker_areas_are_drawn():
     ramp = np.linspace(0.05, 0.95, WIDTH)
-    rgba = toon_core.stylize(ramp_passes(WIDTH, low=0.05, high=0.95), "pen", shading="flat", outer_lines=False)
+    rgba = toon_core.stylize(ramp_passes(WIDTH, low=0.05, high=0.95), "pen", shading="flat", outer_lines=False,
+                             antialias=False)  # the original's one-pixel lines
     ink = ink_columns(rgba)
     assert ink.size and ramp[ink].max() < 0.8
     assert np.all(rgba[:, ramp >= 0.8, :3] == 1.0)
@@ -31,18 +32,19 @@ def test_near_white_stays_blank_and_darker_areas_are_drawn():
 ])
 def test_one_line_per_band_edge_along_an_intensity_ramp(curve, expected_lines):
     rgba = toon_core.stylize(ramp_passes(WIDTH, low=0.05, high=0.95), "pen", shading="flat",
-                             outer_lines=False, curve=curve)
+                             outer_lines=False, curve=curve, antialias=False)
     ink = ink_columns(rgba)
     assert ink.size == expected_lines
     assert np.all(np.diff(ink) > 1)  # one pixel wide, never solid
 
 
 def test_square_curve_puts_lines_closer_where_it_is_darker():
-    rgba = toon_core.stylize(ramp_passes(WIDTH, low=0.05, high=0.95), "pen", shading="flat", outer_lines=False)
+    rgba = toon_core.stylize(ramp_passes(WIDTH, low=0.05, high=0.95), "pen", shading="flat", outer_lines=False,
+                             antialias=False)
     gaps = np.diff(ink_columns(rgba))
     assert gaps[0] < gaps[-1] / 3  # dark side (left) much denser than the light side
     linear = toon_core.stylize(ramp_passes(WIDTH, low=0.05, high=0.95), "pen", shading="flat",
-                               outer_lines=False, curve="linear")
+                               outer_lines=False, curve="linear", antialias=False)
     even = np.diff(ink_columns(linear))
     assert even.max() - even.min() <= 3  # linear: even spacing (88.9 px a band, pixel rounding)
 
@@ -58,12 +60,12 @@ def test_break_threshold_decides_whether_brighter_neighbours_make_ink():
 
 
 def test_pen_is_black_on_white_with_outlines_and_never_solid(synthetic_still_life):
-    rgba = toon_core.stylize(synthetic_still_life, "pen")
+    rgba = toon_core.stylize(synthetic_still_life, "pen", antialias=False)  # whole-pixel ink
     rgb = rgba[..., :3]
     assert set(np.unique(rgb)) <= {0.0, 1.0}
     ink = np.all(rgb == 0, axis=-1)
     fg = synthetic_still_life.foreground
     assert not ink[~fg].any()  # the background stays white
     assert 0.01 < ink[fg].mean() < 0.5  # drawn with lines, not filled
-    no_outlines = toon_core.stylize(synthetic_still_life, "pen", outer_lines=False)
+    no_outlines = toon_core.stylize(synthetic_still_life, "pen", outer_lines=False, antialias=False)
     assert np.all(no_outlines[..., :3] == 0, axis=-1).sum() < ink.sum()

@@ -88,8 +88,8 @@ def test_transparent_background_and_white_background():
     depth = np.full((6, 6), 1e10, np.float32)
     depth[2:4, 2:4] = 3.0
     passes = flat_passes(depth)
-    opaque = toon_core.stylize(passes, "toon", shading="flat")
-    clear = toon_core.stylize(passes, "toon", shading="flat", transparent=True)
+    opaque = toon_core.stylize(passes, "toon", shading="flat", antialias=False)
+    clear = toon_core.stylize(passes, "toon", shading="flat", transparent=True, antialias=False)
     assert np.all(opaque[0, 0] == 1.0)
     assert clear[0, 0, 3] == 0.0 and clear[2, 2, 3] == 1.0
     assert opaque.dtype == np.float32 and opaque.shape == (6, 6, 4)

@@ -65,7 +65,8 @@ def test_stylize_every_style_from_one_read(frames, tmp_path):
     assert all(img.shape == (64, 96, 4) for img in images.values())
     debug = images["debug"][..., :3]
     assert np.all(debug == (1, 0, 0), axis=-1).any() and np.all(debug == (0, 1, 0), axis=-1).any()
-    assert set(np.unique(images["pen"][..., :3])) <= {0.0, 1.0}
+    pen = images["pen"][..., :3]
+    assert np.all(pen == pen[..., :1]) and pen.min() < 0.3 and pen.max() == 1.0  # black ink on white
 
 
 def test_frame_patterns_jobs_and_skip_existing(frames, tmp_path):
@@ -89,7 +90,7 @@ def test_style_flags_reach_the_styles(frames, tmp_path):
     many = run("stylize", frames / "shot_0001.exr", "-o", tmp_path / "many.png", "--style", "pen",
                "--param", "pen.layers=200", "--no-outer-lines")
     assert few.returncode == many.returncode == 0, few.stderr + many.stderr
-    ink = {name: (read_png(tmp_path / f"{name}.png")[..., 0] == 0).sum() for name in ("few", "many")}
+    ink = {name: (1 - read_png(tmp_path / f"{name}.png")[..., 0]).sum() for name in ("few", "many")}
     assert ink["many"] > ink["few"]
     angle = run("stylize", frames / "shot_0001.exr", "-o", tmp_path / "a.png", "--normal-threshold", "20deg")
     assert angle.returncode == 0, angle.stderr

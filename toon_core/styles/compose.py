@@ -1,7 +1,13 @@
 """Finishing a style's canvas: lines over colour, ink on paper, alpha.
 
-Coverages are (h, w) arrays in [0, 1] (bool or float32); colours are
+Coverages are (h, w) arrays in [0, 1]: bool (whole-pixel lines, the original
+look, and the debug view) or float32 (anti-aliased).  Colours are
 display-referred.  The canvas ``out`` is (h, w, 4) float32 RGBA, straight alpha.
+
+Compositing, with ``a`` the foreground's coverage, ``F`` its colour (inner lines
+already darkening it) and ``o`` the outer lines' coverage (black, over
+everything): premultiplied colour ``C = F a (1 - o)``, alpha ``A = a (1 - o) + o``;
+over white the picture is ``C + 1 - A``.
 """
 
 from __future__ import annotations
@@ -11,6 +17,12 @@ import numpy as np
 WHITE = np.float32(1.0)
 RED = np.array([1, 0, 0], np.float32)
 GREEN = np.array([0, 1, 0], np.float32)
+
+_NEIGHBOURS = ((0, -1), (0, 1), (-1, 0), (1, 0))
+
+
+def _is_mask(*coverages: np.ndarray) -> bool:
+    return all(c.dtype == bool for c in coverages)
 
 
 def lines_over_colour(
@@ -24,34 +36,90 @@ def lines_over_colour(
 ) -> np.ndarray:
     """Paint, in place, a coloured foreground over white with its lines on top.
 
-    rgb : (h, w, 3) the foreground's colour (anything in the background).
+    rgb : (h, w, 3) the foreground's colour where ``fill >= 0.5`` (anything elsewhere).
     fill : (h, w) foreground coverage.
     outer, inner : (h, w) line coverages: outer lines are black, inner lines the
-        colour times ``inner_darkness``; with ``debug`` they are pure red and
-        green wherever drawn.
+        colour times ``inner_darkness``; with ``debug`` (bool lines) they are pure
+        red and green wherever drawn.
     """
-    background = ~fill
+    if _is_mask(fill, outer, inner):
+        background = ~fill
+        for c in range(3):
+            channel = rgb[..., c]
+            np.copyto(channel, WHITE, where=background)
+            if debug:
+                np.copyto(channel, GREEN[c], where=inner)
+            else:
+                np.multiply(channel, np.float32(inner_darkness), out=channel, where=inner)
+            np.copyto(channel, RED[c] if debug else np.float32(0), where=outer)
+        return rgb
+    a = fill.astype(np.float32, copy=False)
+    _extend_colour(rgb, a)
+    kept = np.float32(1) - outer if outer.dtype != bool else (~outer).astype(np.float32)
+    k = a * kept  # the foreground's share after the outer lines
+    darken = None
+    if not debug and inner.any():
+        darken = np.float32(1) - inner.astype(np.float32, copy=False) * np.float32(1 - inner_darkness)
     for c in range(3):
         channel = rgb[..., c]
-        np.copyto(channel, WHITE, where=background)
+        if darken is not None:
+            channel *= darken
+        channel *= k  # C
+        channel += kept  # C + (1 - o) - k = C + 1 - A
+        channel -= k
         if debug:
-            np.copyto(channel, GREEN[c], where=inner)
-        else:
-            np.multiply(channel, np.float32(inner_darkness), out=channel, where=inner)
-        np.copyto(channel, RED[c] if debug else np.float32(0), where=outer)
+            np.copyto(channel, GREEN[c], where=inner.astype(bool) & (fill >= 0.5))
+            np.copyto(channel, RED[c], where=outer.astype(bool))
     return rgb
+
+
+def _extend_colour(rgb: np.ndarray, fill: np.ndarray) -> None:
+    """Give partly covered background pixels (0 < fill < 0.5) the colour of a foreground 4-neighbour."""
+    height, width = fill.shape
+    ys, xs = np.nonzero((fill > 0) & (fill < 0.5))
+    if ys.size == 0:
+        return
+    todo = np.ones(ys.size, bool)
+    for dy, dx in _NEIGHBOURS:
+        ny, nx = ys + dy, xs + dx
+        ok = todo & (ny >= 0) & (ny < height) & (nx >= 0) & (nx < width)
+        ok[ok] = fill[ny[ok], nx[ok]] >= 0.5
+        if ok.any():
+            rgb[ys[ok], xs[ok]] = rgb[ny[ok], nx[ok]]
+            todo &= ~ok
 
 
 def toon_alpha(out: np.ndarray, *, fill: np.ndarray, outer: np.ndarray, inner: np.ndarray,
                transparent: bool) -> None:
-    """Set the canvas's alpha: 1 everywhere, or (transparent) the foreground and its lines."""
+    """Set the canvas's alpha: 1 everywhere, or (transparent) the foreground and its lines.
+
+    ``out[..., :3]`` holds the picture over white (:func:`lines_over_colour`);
+    when transparent, it becomes the straight colour ``(picture - (1 - A)) / A``
+    (exact where A is 1; elsewhere off by float32 rounding over A, far below
+    one 16-bit step while A > 1/256).
+    """
     if not transparent:
         out[..., 3] = 1.0
         return
-    drawn = fill | outer | inner
-    out[..., 3] = drawn
+    if _is_mask(fill, outer, inner):
+        drawn = fill | outer | inner
+        out[..., 3] = drawn
+        for c in range(3):
+            np.copyto(out[..., c], np.float32(0), where=~drawn)
+        return
+    o = outer.astype(np.float32, copy=False)
+    alpha = out[..., 3]
+    np.multiply(fill, np.float32(1) - o, out=alpha)
+    alpha += o
+    clear = alpha <= np.float32(1 / 4096)
+    np.copyto(alpha, np.float32(0), where=clear)
+    inverse = np.divide(np.float32(1), alpha, out=np.zeros_like(alpha), where=~clear)
+    missing = np.float32(1) - alpha
     for c in range(3):
-        np.copyto(out[..., c], np.float32(0), where=~drawn)
+        channel = out[..., c]
+        channel -= missing
+        channel *= inverse
+        np.clip(channel, 0, 1, out=channel)
 
 
 def ink_on_paper(out: np.ndarray, ink: np.ndarray, *, transparent: bool) -> None:
@@ -60,7 +128,7 @@ def ink_on_paper(out: np.ndarray, ink: np.ndarray, *, transparent: bool) -> None
         out[..., :3] = 0.0
         out[..., 3] = ink
         return
-    paper = np.logical_not(ink).astype(np.float32)
+    paper = np.logical_not(ink).astype(np.float32) if ink.dtype == bool else np.float32(1) - ink
     for c in range(3):
         out[..., c] = paper
     out[..., 3] = 1.0
@@ -70,5 +138,8 @@ def union(*coverages: np.ndarray) -> np.ndarray:
     """Coverage of several layers of ink together: the largest (bool masks: their union)."""
     result = coverages[0]
     for other in coverages[1:]:
-        result = result | other if result.dtype == bool and other.dtype == bool else np.maximum(result, other)
+        if result.dtype == bool and other.dtype == bool:
+            result = result | other
+        else:
+            result = np.maximum(result, other, dtype=np.float32)
     return result

@@ -1,14 +1,20 @@
-"""Outer lines (depth discontinuities, silhouettes) and inner lines (normal creases).
+"""Outer lines (depth discontinuities, silhouettes, object changes) and inner lines (normal creases).
 
-Both return an (H, W) bool mask of one-pixel lines, drawn on the nearer pixel
-of each 4-neighbour pair that crosses an edge.
+Each effect comes in two forms: ``*_pairs`` returns the 4-neighbour pairs that
+cross a line, marked on the nearer pixel (``{axis: (mark_first, mark_second)}``,
+see :mod:`toon_core.styles.neighbours`), which anti-aliasing turns into
+fractional coverage (:mod:`toon_core.styles.antialias`); the plain form returns
+the (H, W) bool mask of one-pixel lines, the marked pixels.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import neighbours as nb
+from .hysteresis import grow_within
 
 
 def outer_lines(
@@ -17,8 +23,23 @@ def outer_lines(
     *,
     threshold: float = 0.02,
     mode: str = "relative",
+    identities: tuple[np.ndarray, ...] = (),
 ) -> np.ndarray:
-    """Lines where depth jumps between 4-neighbours, and at every foreground/background boundary.
+    """(H, W) bool one-pixel outer lines: the pixels :func:`outer_line_pairs` marks."""
+    return nb.mark_pairs(depth.shape, outer_line_pairs(
+        depth, foreground, threshold=threshold, mode=mode, identities=identities))
+
+
+def outer_line_pairs(
+    depth: np.ndarray,
+    foreground: np.ndarray,
+    *,
+    threshold: float = 0.02,
+    mode: str = "relative",
+    identities: tuple[np.ndarray, ...] = (),
+) -> dict:
+    """Pairs crossing an outer line: where depth jumps, at every foreground/background
+    boundary, and where an identity (object, material) changes.
 
     Parameters
     ----------
@@ -27,11 +48,16 @@ def outer_lines(
     threshold : smallest jump that draws a line; in ``relative`` mode a fraction of
         the depth (so scaling the scene changes nothing), in ``absolute`` mode scene units.
     mode : "relative" or "absolute".
+    identities : (H, W) id images (e.g. ``Passes.object_id``): a pair of
+        foreground pixels whose ids differ crosses a line even where the depths
+        touch (a sphere resting on a floor).
 
     A jump counts only when it cannot be explained by continuing the surface on
     either side of the pair (linear extrapolation, in inverse depth for relative
     mode, where any plane is exactly linear): a floor seen at a grazing angle
     draws nothing across itself, however steep its depth gradient.
+    Each crossing is marked on the nearer pixel of the pair (the foreground one
+    at a silhouette).
     """
     if mode == "relative":
         values = np.divide(np.float32(1), depth, out=np.zeros_like(depth), where=foreground)
@@ -49,11 +75,13 @@ def outer_lines(
         else:
             limit = np.float32(threshold)
         edge = np.greater(unexplained, limit, out=np.zeros_like(both), where=both)
+        for ids in identities:
+            edge |= both & (nb.first(ids, axis) != nb.second(ids, axis))
         near_a, near_b = nb.mark_nearer(edge, depth, axis)
         near_a |= fg_a & ~fg_b
         near_b |= fg_b & ~fg_a
         pairs[axis] = (near_a, near_b)
-    return nb.mark_pairs(depth.shape, pairs)
+    return pairs
 
 
 def _unexplained_step(step: np.ndarray, valid: np.ndarray, axis: int) -> np.ndarray:
@@ -72,29 +100,77 @@ def _unexplained_step(step: np.ndarray, valid: np.ndarray, axis: int) -> np.ndar
     return unexplained
 
 
+HYSTERESIS_REACH = 24
+"""How far (in pixels along the line) an inner line continues from where it started.
+
+Bounded so that the result depends only on a fixed neighbourhood (strips of
+rows give exactly the picture computed whole); far longer than the gaps of a
+crease that hovers around the threshold."""
+
+
+def weak_threshold(threshold: float, fraction: float) -> float:
+    """The cosine of ``fraction`` times the angle whose cosine is ``threshold``."""
+    angle = math.acos(min(max(threshold, -1.0), 1.0))
+    return math.cos(fraction * angle)
+
+
 def inner_lines(
     normal: np.ndarray,
     foreground: np.ndarray,
     *,
     depth: np.ndarray | None = None,
     threshold: float = 0.8,
+    continue_threshold: float | None = None,
 ) -> np.ndarray:
-    """Lines where neighbouring unit normals turn: their dot product falls below ``threshold``.
+    """(H, W) bool one-pixel inner lines: the pixels :func:`inner_line_pairs` marks."""
+    return nb.mark_pairs(foreground.shape, inner_line_pairs(
+        normal, foreground, depth=depth, threshold=threshold, continue_threshold=continue_threshold))
+
+
+def inner_line_pairs(
+    normal: np.ndarray,
+    foreground: np.ndarray,
+    *,
+    depth: np.ndarray | None = None,
+    threshold: float = 0.8,
+    continue_threshold: float | None = None,
+    reach: int = HYSTERESIS_REACH,
+) -> dict:
+    """Pairs crossing an inner line: where neighbouring unit normals turn.
 
     Parameters
     ----------
     normal : (H, W, 3) float32 unit normals (any space).
     foreground : (H, W) bool; only pairs of foreground pixels count.
     depth : (H, W), optional: the line goes on the nearer pixel (else the first).
-    threshold : cosine in [-1, 1]; 0.8 is about 37 degrees.
+    threshold : cosine in [-1, 1]; a pair whose normals' dot product falls below
+        it starts a line (0.8 is about 37 degrees).
+    continue_threshold : cosine >= ``threshold``, optional (hysteresis, as in
+        Canny): pairs whose dot falls below this continue a line where they are
+        8-connected (through their pixels) to a pair that started one, up to
+        ``reach`` pixels away.  None: no hysteresis.
     """
-    pairs = {}
+    dots = {}
     for axis in nb.AXES:
         both = nb.first(foreground, axis) & nb.second(foreground, axis)
         a, b = nb.first(normal, axis), nb.second(normal, axis)
         dot = a[..., 0] * b[..., 0]
         dot += a[..., 1] * b[..., 1]
         dot += a[..., 2] * b[..., 2]
-        edge = np.less(dot, np.float32(threshold), out=np.zeros_like(both), where=both)
-        pairs[axis] = nb.mark_nearer(edge, depth, axis)
-    return nb.mark_pairs(foreground.shape, pairs)
+        np.copyto(dot, np.float32(2), where=~both)  # never a line
+        dots[axis] = dot
+    strong = {axis: dots[axis] < np.float32(threshold) for axis in nb.AXES}
+    if continue_threshold is not None and continue_threshold > threshold:
+        weak = {axis: dots[axis] < np.float32(continue_threshold) for axis in nb.AXES}
+        seeds = _both_pixels(foreground.shape, strong)
+        allowed = _both_pixels(foreground.shape, weak)
+        reached = grow_within(seeds, allowed, reach=reach)
+        edges = {axis: weak[axis] & (nb.first(reached, axis) | nb.second(reached, axis)) for axis in nb.AXES}
+    else:
+        edges = strong
+    return {axis: nb.mark_nearer(edges[axis], depth, axis) for axis in nb.AXES}
+
+
+def _both_pixels(shape: tuple[int, int], edges: dict) -> np.ndarray:
+    """(H, W) bool: both pixels of every pair in ``edges``."""
+    return nb.mark_pairs(shape, {axis: (edge, edge) for axis, edge in edges.items()})

@@ -85,6 +85,25 @@ class StyleParams:
         minimum=-1.0,
         maximum=1.0,
     )
+    antialias: bool = _param(
+        True,
+        "Anti-aliased lines and silhouettes: fractional coverage instead of whole pixels "
+        "(off: the original's one-pixel lines).",
+    )
+    inner_hysteresis: float = _param(
+        0.6,
+        "Inner lines, once started where the normal turns past normal_threshold, continue "
+        "through connected pixels turning at least this fraction of that angle "
+        "(hysteresis, as in Canny; 1 turns it off).",
+        minimum=0.05,
+        maximum=1.0,
+    )
+    object_lines: bool = _param(
+        True, "Draw outer lines where the object changes between neighbouring pixels (object_id pass)."
+    )
+    material_lines: bool = _param(
+        False, "Draw outer lines where the material changes between neighbouring pixels (material_id pass)."
+    )
     light_smoothing: int = _param(
         4,
         "Blur the diffuse light passes over this radius in pixels before shading, "

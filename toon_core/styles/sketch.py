@@ -53,7 +53,8 @@ from .registry import register_style  # noqa: E402
 
 def draw(work, params: SketchParams, out: np.ndarray) -> None:
     """The sketch style into the (h, w, 4) canvas ``out``: ink where the toon picture changes."""
-    traced = toon.paint(work, params, planar(work.passes.shape))
+    # trace the toon picture with whole-pixel lines: its lines then give one line of ink each
+    traced = toon.paint(work, params.replace(antialias=False), planar(work.passes.shape))
     ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
     compose.ink_on_paper(out, ink, transparent=params.transparent)
 

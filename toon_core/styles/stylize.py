@@ -56,7 +56,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..passes import Passes
 from . import hatch, pen, sketch, toon  # noqa: F401  (style modules register themselves on import)
-from .intensity import Shading, resolve_shading, shade, warn_if_uncoloured
+from .intensity import Shading, resolve_shading, shade
 from .antialias import foreground_coverage, line_coverage
 from .compose import union
 from .neighbours import mark_pairs, widen
@@ -100,7 +100,6 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
         )
     resolved = {name: _params(style, {}) for name, style in styles.items()}
     entries = {name: style_entry(params) for name, params in resolved.items()}
-    warn_if_uncoloured(passes)  # black materials: say why, once per call
     height, width = passes.shape
     widest = max((p.line_width for p in resolved.values()), default=1)
     box = _foreground_box(passes.foreground, 1 + widest)
@@ -118,11 +117,13 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     if box is None:
         return canvases
     rows, cols = box
+    alpha_coverage = passes.alpha is not None and bool(
+        np.any((passes.alpha[rows, cols] > 0) & (passes.alpha[rows, cols] < 1)))
     halo = max(shared_rows(p) + entries[name].neighbourhood(p) for name, p in resolved.items())
     for start in range(rows.start, rows.stop, STRIP_ROWS):
         stop = min(start + STRIP_ROWS, rows.stop)
         low, high = max(start - halo, rows.start), min(stop + halo, rows.stop)
-        work = SharedWork(passes.crop(slice(low, high), cols))
+        work = SharedWork(passes.crop(slice(low, high), cols), alpha_coverage=alpha_coverage)
         for name, params in resolved.items():
             strip = np.empty((high - low, cols.stop - cols.start, 4), np.float32)
             entries[name].draw(work, params, strip)
@@ -131,8 +132,12 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
 
 
 def shared_rows(params: StyleParams) -> int:
-    """How far (in rows) the shared work looks for a style: light smoothing, lines and their width."""
-    return params.light_smoothing + 2 * params.line_width + 4
+    """How far (in rows) the shared work looks for a style: light smoothing, lines and their width,
+    and the inner lines' hysteresis."""
+    rows = params.light_smoothing + 2 * params.line_width + 4
+    if params.inner_lines and params.inner_hysteresis < 1:
+        rows += HYSTERESIS_REACH + 1
+    return rows
 
 
 def _params(style: str | StyleParams, overrides: dict) -> StyleParams:
@@ -164,8 +169,10 @@ class SharedWork:
     compute their lines once.
     """
 
-    def __init__(self, passes: Passes | None):
+    def __init__(self, passes: Passes | None, *, alpha_coverage: bool = False):
         self.passes = passes
+        self.alpha_coverage = alpha_coverage
+        """True when the frame's alpha pass has levels between 0 and 1 (then it is the silhouettes' coverage)."""
         self._cache: dict[tuple, Any] = {}
 
     def cached(self, key: tuple, compute: Callable[[], Any]) -> Any:
@@ -183,42 +190,91 @@ class SharedWork:
         return self._get(("shading", mode, smoothing),
                          lambda: shade(self.passes, mode, light_smoothing=smoothing))
 
-    def outer(self, params: StyleParams) -> np.ndarray:
-        """(h, w) outer line coverage (bool 0/1 lines for now)."""
-        if not params.outer_lines:
-            return np.zeros(self.passes.shape, bool)
-        key = ("outer", params.depth_threshold, params.depth_threshold_mode, params.line_width)
-        return self._get(key, lambda: widen(outer_lines(
+    def antialiased(self, params: StyleParams) -> bool:
+        """Whether the style's lines carry fractional coverage (not in the debug view)."""
+        return params.antialias and not getattr(params, "debug", False)
+
+    def outer_pairs(self, params: StyleParams) -> dict:
+        """Pairs crossing an outer line: depth jumps, silhouettes, object (and material) changes."""
+        identities = []
+        if params.object_lines:
+            ids = self.passes.object_id if self.passes.object_id is not None else self.passes.object_index
+            if ids is not None:
+                identities.append(ids)
+        if params.material_lines and self.passes.material_id is not None:
+            identities.append(self.passes.material_id)
+        key = ("outer pairs", params.depth_threshold, params.depth_threshold_mode,
+               params.object_lines, params.material_lines)
+        return self._get(key, lambda: outer_line_pairs(
             self.passes.depth,
             self.passes.foreground,
             threshold=params.depth_threshold,
             mode=params.depth_threshold_mode,
-        ), params.line_width))
+            identities=tuple(identities),
+        ))
 
-    def inner(self, params: StyleParams) -> np.ndarray:
-        """(h, w) inner line coverage (bool 0/1 lines for now)."""
-        if not params.inner_lines:
-            return np.zeros(self.passes.shape, bool)
-        key = ("inner", params.normal_threshold, params.line_width)
-        return self._get(key, lambda: widen(inner_lines(
+    def inner_pairs(self, params: StyleParams) -> dict:
+        """Pairs crossing an inner line (creases, with hysteresis)."""
+        weak = None
+        if params.inner_hysteresis < 1:
+            weak = weak_threshold(params.normal_threshold, params.inner_hysteresis)
+        key = ("inner pairs", params.normal_threshold, weak)
+        return self._get(key, lambda: inner_line_pairs(
             self.passes.normal,
             self.passes.foreground,
             depth=self.passes.depth,
             threshold=params.normal_threshold,
-        ), params.line_width))
+            continue_threshold=weak,
+        ))
+
+    def _coverage(self, pairs: dict, width: int, antialias: bool, centre: str) -> np.ndarray:
+        if antialias:
+            return line_coverage(self.passes.shape, pairs, width, centre=centre)
+        return widen(mark_pairs(self.passes.shape, pairs), width)
+
+    def outer(self, params: StyleParams, *, antialias: bool | None = None) -> np.ndarray:
+        """(h, w) outer line coverage: float32 when anti-aliased, else bool; all 0 when off."""
+        if not params.outer_lines:
+            return np.zeros(self.passes.shape, bool)
+        smooth = self.antialiased(params) if antialias is None else antialias
+        key = ("outer", params.depth_threshold, params.depth_threshold_mode, params.object_lines,
+               params.material_lines, params.line_width, smooth)
+        return self._get(key, lambda: self._coverage(self.outer_pairs(params), params.line_width, smooth, "edge"))
+
+    def inner(self, params: StyleParams, *, antialias: bool | None = None) -> np.ndarray:
+        """(h, w) inner line coverage: float32 when anti-aliased, else bool; all 0 when off."""
+        if not params.inner_lines:
+            return np.zeros(self.passes.shape, bool)
+        smooth = self.antialiased(params) if antialias is None else antialias
+        key = ("inner", params.normal_threshold, params.inner_hysteresis, params.line_width, smooth)
+        return self._get(key, lambda: self._coverage(self.inner_pairs(params), params.line_width, smooth, "edge"))
 
     def lines(self, params: StyleParams) -> np.ndarray:
         """(h, w) coverage of every line the style draws (outer and inner, where on)."""
-        return self.outer(params) | self.inner(params)
+        return union(self.outer(params), self.inner(params))
 
     def fill(self, params: StyleParams) -> np.ndarray:
-        """(h, w) coverage of the foreground."""
-        return self.passes.foreground
+        """(h, w) coverage of the foreground: the alpha pass's where it has levels between
+        0 and 1, else silhouettes anti-aliased from the foreground mask (bool when not
+        anti-aliased).  Foreground pixels have coverage >= 0.5, background ones < 0.5."""
+        if not params.antialias:
+            return self.passes.foreground
+        return self._get(("fill", self.alpha_coverage), self._fill)
 
-    def ink(self, pairs, params: StyleParams) -> np.ndarray:
-        """(h, w) coverage of lines given as marked pairs (``neighbours.mark_pairs``' input)."""
-        from .neighbours import mark_pairs
-        return widen(mark_pairs(self.passes.shape, pairs), params.line_width)
+    def _fill(self) -> np.ndarray:
+        foreground = self.passes.foreground
+        if not self.alpha_coverage:
+            return foreground_coverage(foreground)
+        alpha = np.clip(self.passes.alpha, np.float32(0), np.float32(1))
+        inside = np.maximum(alpha, np.float32(0.5))
+        outside = np.minimum(alpha, np.float32(0.499))
+        return np.where(foreground, inside, outside)
+
+    def ink(self, pairs: dict, params: StyleParams, *, centre: str = "edge") -> np.ndarray:
+        """(h, w) coverage of lines given as marked pairs (``neighbours.mark_pairs``' input),
+        ``params.line_width`` wide, through the marked pixels (``centre="marks"``) or
+        between the pixels of each pair (``"edge"``)."""
+        return self._coverage(pairs, params.line_width, params.antialias, centre)
 
 
 _SharedWork = SharedWork  # the name older code used
