@@ -1,0 +1,281 @@
+"""Hatch: ink follows the tone, cross-hatching in the darks, strokes anchored to the surfaces.
+
+Measured on analytic passes: camera-facing walls seen by an explicit pinhole
+camera (worldToCamera and worldToNDC, as the pass writer stores them).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import toon_core
+from toon_core import camera
+from toon_core.synthetic import still_life
+from toon_core.styles import hatch
+from toon_core.styles.params import HatchParams
+
+from synthetic_passes import grey_for_intensity
+
+WIDTH, HEIGHT = 256, 192
+FOV = 50.0
+FOCAL = (WIDTH / 2) / math.tan(math.radians(FOV) / 2)  # px
+NO_LINES = dict(outer_lines=False, inner_lines=False, object_lines=False, shading="flat")
+
+
+def wall(intensity, *, depth=4.0, camera_x=0.0, size=(WIDTH, HEIGHT), patches=None):
+    """Passes of a wall at ``depth`` facing a camera at (camera_x, 0, 0) that looks down -Z.
+
+    ``intensity`` is the flat-shaded display intensity everywhere, or ``patches``
+    gives (H, W) intensities.
+    """
+    width, height = size
+    location = np.eye(4)
+    location[0, 3] = camera_x
+    world_to_camera, world_to_ndc = camera.openexr_matrices(
+        location, camera.perspective_projection(width, height, fov_degrees=FOV))
+    normal = np.zeros((height, width, 3), np.float32)
+    normal[..., 2] = 1.0
+    tone = np.full((height, width), intensity, np.float32) if patches is None else patches
+    return toon_core.Passes(
+        depth=np.full((height, width), depth, np.float32), normal=normal,
+        albedo=grey_for_intensity(tone), world_to_camera=world_to_camera, world_to_ndc=world_to_ndc,
+    )
+
+
+def ink_of(passes, **params):
+    rgba = toon_core.stylize(passes, "hatch", **{**NO_LINES, **params})
+    return 1.0 - rgba[..., 0]
+
+
+def inside(image, margin=16):
+    return image[margin:-margin, margin:-margin]
+
+
+# --------------------------------------------------------------------------
+# Tone
+
+
+@pytest.mark.parametrize("anchor", ["surface", "screen"])
+def test_coverage_follows_the_tone_on_flat_patches(anchor):
+    levels = np.round(np.arange(0.1, 0.95, 0.1), 2)
+    coverage = np.array([inside(ink_of(wall(level), anchor=anchor)).mean() for level in levels])
+    assert np.all(np.diff(coverage) <= 1e-6), dict(zip(levels, coverage.round(3)))
+    assert np.all(coverage[levels >= 0.8] == 0)
+    assert coverage[levels == 0.2][0] >= 0.35
+    assert coverage[levels == 0.6][0] <= 0.25
+    # and close to what the tone asks for (crossing strokes cover 1 - prod(1 - c))
+    target = hatch.tone_darkness(levels.astype(np.float32))
+    np.testing.assert_allclose(coverage, target, atol=0.04)
+
+
+def test_coverage_follows_a_gradient_of_tone():
+    """Along a ramp of intensity the local coverage stays near the flat-patch value."""
+    ramp = np.linspace(0.05, 0.85, WIDTH, dtype=np.float32)[None, :].repeat(HEIGHT, axis=0)
+    ink = ink_of(wall(None, patches=ramp))
+    window = 24
+    for start in range(16, WIDTH - 16 - window, window):
+        local = ink[16:-16, start:start + window].mean()
+        target = hatch.tone_darkness(ramp[0, start:start + window]).mean()
+        assert abs(local - target) <= 0.06, (ramp[0, start], local, target)
+
+
+def test_tone_and_direction_split():
+    darkness = hatch.tone_darkness(np.linspace(0, 1, 101, dtype=np.float32))
+    first, second, third = hatch.direction_coverages(darkness)
+    union = 1 - (1 - first) * (1 - second) * (1 - third)
+    np.testing.assert_allclose(union, darkness, atol=1e-5)
+    intensity = np.linspace(0, 1, 101)
+    assert np.all(second[intensity >= 0.55] == 0) and np.all(second[intensity < 0.54] > 0)
+    assert np.all(third[intensity >= 0.3] == 0) and np.all(third[intensity < 0.29] > 0)
+    for c in (first, second, third):
+        assert np.all(np.diff(c) <= 1e-7)  # each direction thins as the tone brightens
+
+
+# --------------------------------------------------------------------------
+# Strokes
+
+
+def directions(ink, *, share=0.2):
+    """Stroke directions found by the FFT: orientations (degrees, mod 180) of strong spectral peaks."""
+    patch = ink - ink.mean()
+    window = np.outer(np.hanning(patch.shape[0]), np.hanning(patch.shape[1]))
+    spectrum = np.abs(np.fft.fftshift(np.fft.fft2(patch * window))) ** 2
+    fy, fx = np.meshgrid(np.fft.fftshift(np.fft.fftfreq(patch.shape[0])),
+                         np.fft.fftshift(np.fft.fftfreq(patch.shape[1])), indexing="ij")
+    radius = np.hypot(fx, fy)
+    band = (radius > 0.05) & (radius < 0.45)
+    # the strokes run perpendicular to their frequency vector; screen y is up
+    stroke_angle = (np.degrees(np.arctan2(fy, -fx)) + 90.0) % 180.0
+    histogram, _ = np.histogram(stroke_angle[band], bins=36, range=(0, 180), weights=spectrum[band])
+    strong = histogram >= share * histogram.max()
+    # contiguous runs of strong bins (circularly) are one direction
+    starts = strong & ~np.roll(strong, 1)
+    found = []
+    for start in np.flatnonzero(starts):
+        run = [start]
+        while strong[(run[-1] + 1) % 36] and len(run) < 36:
+            run.append((run[-1] + 1) % 36)
+        found.append(float(np.average(np.array(run) * 5 + 2.5, weights=histogram[run])))
+    return found
+
+
+@pytest.mark.parametrize("anchor", ["surface", "screen"])
+def test_one_stroke_direction_in_light_tones_and_crossing_ones_in_the_darks(anchor):
+    light = directions(inside(ink_of(wall(0.65), anchor=anchor)))
+    assert len(light) == 1 and abs(light[0] - 45.0) <= 5, light
+    dark = directions(inside(ink_of(wall(0.2), anchor=anchor)))
+    assert len(dark) >= 2, dark
+    assert any(abs(a - 135.0) <= 5 for a in dark), dark
+
+
+def test_the_angle_parameter_turns_the_strokes():
+    found = directions(inside(ink_of(wall(0.65), angle=-20.0)))
+    assert len(found) == 1 and abs(found[0] - 160.0) <= 5, found
+
+
+def runs_along_columns(mask):
+    """Lengths of vertical runs of True."""
+    padded = np.pad(mask, ((1, 1), (0, 0))).astype(np.int8)
+    edges = np.diff(padded, axis=0)
+    starts = np.argwhere(edges == 1)
+    stops = np.argwhere(edges == -1)
+    order_a = np.lexsort((starts[:, 0], starts[:, 1]))
+    order_b = np.lexsort((stops[:, 0], stops[:, 1]))
+    return stops[order_b, 0] - starts[order_a, 0]
+
+
+@pytest.mark.parametrize("anchor", ["surface", "screen"])
+@pytest.mark.parametrize("angle", [45.0, 0.0])
+def test_strokes_are_thin_outside_cross_hatching(anchor, angle):
+    """line_width=1: no ink run across a stroke longer than 3 px where only one direction is drawn."""
+    ramp = np.linspace(0.555, 0.8, WIDTH, dtype=np.float32)[None, :].repeat(HEIGHT, axis=0)
+    ink = inside(ink_of(wall(None, patches=ramp), anchor=anchor, angle=angle, line_width=1))
+    assert ink.mean() > 0.05  # there are strokes
+    across = runs_along_columns(ink > 0.5) * abs(math.cos(math.radians(angle)))
+    assert across.max() <= 3.0, across.max()
+
+
+def test_strokes_are_anti_aliased():
+    ink = inside(ink_of(wall(0.65)))
+    partial = (ink > 0.05) & (ink < 0.95)
+    assert partial.mean() > 0.05 and (ink > 0.95).mean() > 0.02
+
+
+# --------------------------------------------------------------------------
+# Anchored to the surfaces
+
+
+def shift_score(before, after, k):
+    """Share of ink pixels of ``before`` that reappear k px to the left in ``after``."""
+    a = inside(before, 24) > 0.5
+    b = inside(np.roll(after, k, axis=1), 24) > 0.5  # after[:, c - k] lined up with before[:, c]
+    return (a & b).sum() / a.sum()
+
+
+@pytest.mark.parametrize("k", [3, 5, 12])
+@pytest.mark.parametrize("tone", [0.65, 0.2])
+def test_strokes_move_with_the_wall_when_the_camera_pans(k, tone):
+    depth = 4.0
+    step = k * depth / FOCAL  # moves the wall k px to the left
+    before, after = ink_of(wall(tone, depth=depth)), ink_of(wall(tone, depth=depth, camera_x=step))
+    assert shift_score(before, after, k) >= 0.85
+    screen = shift_score(ink_of(wall(tone, depth=depth), anchor="screen"),
+                         ink_of(wall(tone, depth=depth, camera_x=step), anchor="screen"), k)
+    if k == 5 and tone > 0.55:  # half a period across 45-degree strokes 7 px apart: they stay put
+        assert screen < 0.3
+
+
+def stroke_spacing(ink):
+    """On-screen distance between strokes (px): the strongest spatial frequency of the ink."""
+    patch = ink - ink.mean()
+    window = np.outer(np.hanning(patch.shape[0]), np.hanning(patch.shape[1]))
+    size = 512  # zero padding: finer frequency steps
+    spectrum = np.abs(np.fft.fft2(patch * window, s=(size, size))) ** 2
+    spectrum[0, 0] = 0
+    fy, fx = np.meshgrid(np.fft.fftfreq(size), np.fft.fftfreq(size), indexing="ij")
+    spectrum[np.hypot(fx, fy) < 0.04] = 0
+    peak = np.unravel_index(np.argmax(spectrum), spectrum.shape)
+    return 1.0 / np.hypot(fx[peak], fy[peak])
+
+
+def test_a_slow_dolly_keeps_the_spacing_and_the_strokes():
+    spacing = HatchParams().spacing
+    # a depth whose level sits inside its octave (the fade and the level switch are elsewhere)
+    depth = 2.0 ** 5 / (spacing * math.sqrt(2) * 0.62) * FOCAL / 32
+    before = stroke_spacing(inside(ink_of(wall(0.65, depth=depth))))
+    after = stroke_spacing(inside(ink_of(wall(0.65, depth=depth * 0.95))))
+    assert abs(after / before - 1) <= 0.10, (before, after)
+    assert spacing / math.sqrt(2) <= before <= spacing * math.sqrt(2)
+    assert after == pytest.approx(before / 0.95, rel=0.03)  # the strokes scale with the wall
+
+
+def test_on_screen_spacing_stays_near_spacing_at_any_depth():
+    """Within an octave around ``spacing`` from 0.7 to 40 units away (57 times the distance)."""
+    spacing = HatchParams().spacing
+    found = [stroke_spacing(inside(ink_of(wall(0.65, depth=depth)))) for depth in np.geomspace(0.7, 40, 13)]
+    assert spacing / math.sqrt(2) * 0.97 <= min(found) and max(found) <= spacing * math.sqrt(2) * 1.03, found
+
+
+def test_without_a_camera_the_strokes_are_in_screen_space():
+    with_camera = wall(0.65)
+    no_camera = toon_core.Passes(depth=with_camera.depth, normal=with_camera.normal, albedo=with_camera.albedo)
+    np.testing.assert_array_equal(ink_of(no_camera), ink_of(with_camera, anchor="screen"))
+
+
+def test_strips_of_a_frame_continue_the_same_strokes():
+    passes = wall(0.2, size=(64, 300))
+    whole = hatch.hatch_ink(np.full((300, 64), 0.2, np.float32), np.ones((300, 64), bool),
+                            surface=hatch.surface_frame(passes)[0])
+    top = passes.crop(slice(0, 150), slice(None))
+    bottom = passes.crop(slice(150, 300), slice(None))
+    parts = [hatch.hatch_ink(np.full((150, 64), 0.2, np.float32), np.ones((150, 64), bool),
+                             surface=hatch.surface_frame(p)[0]) for p in (top, bottom)]
+    np.testing.assert_array_equal(np.concatenate(parts), whole)
+
+
+# --------------------------------------------------------------------------
+# The style
+
+
+def test_hatch_is_a_preset_with_lines_paper_and_ink():
+    assert isinstance(toon_core.PRESETS["hatch"], HatchParams)
+    passes = still_life(160, 120)
+    rgba = toon_core.stylize(passes, "hatch")
+    assert rgba.shape == (120, 160, 4) and rgba.dtype == np.float32
+    assert np.all(rgba[~passes.foreground & (rgba[..., 0] > 0.99)][:, :3] == 1.0)  # white paper
+    lines_only = toon_core.stylize(passes, "hatch", white_threshold=0.0)
+    assert (lines_only[..., 0] < 0.5).mean() > 0.01  # the outlines are drawn without strokes
+    coloured = toon_core.stylize(passes, "hatch", ink_r=0.2, ink_g=0.1, ink_b=0.5,
+                                 paper_r=1.0, paper_g=0.95, paper_b=0.85)
+    dark = coloured[..., 2] < 0.6
+    np.testing.assert_allclose(coloured[0, 0, :3], [1.0, 0.95, 0.85])  # paper in the background
+    assert np.all(coloured[dark][:, 2] >= 0.5 - 1e-6)  # ink is blue-ish, never black
+    transparent = toon_core.stylize(passes, "hatch", transparent=True)
+    assert transparent[0, 0, 3] == 0 and transparent[..., 3].max() == 1.0
+    np.testing.assert_allclose(transparent[..., 3], 1 - rgba[..., 0], atol=1e-6)
+
+
+def test_contours_add_the_pen_band_lines():
+    passes = still_life(160, 120)
+    plain = toon_core.stylize(passes, "hatch")
+    contours = toon_core.stylize(passes, "hatch", contours=True)
+    assert np.all(contours[..., 0] <= plain[..., 0] + 1e-6) and (contours[..., 0] < plain[..., 0] - 0.5).any()
+
+
+def test_albedo_tone_off_hatches_the_light_alone():
+    dark_albedo = wall(0.2)
+    light = np.ones(dark_albedo.shape + (3,), np.float32)
+    passes = toon_core.Passes(depth=dark_albedo.depth, normal=dark_albedo.normal, albedo=dark_albedo.albedo,
+                              light=light, world_to_camera=dark_albedo.world_to_camera,
+                              world_to_ndc=dark_albedo.world_to_ndc)
+    with_albedo = inside(ink_of(passes, shading="scene")).mean()
+    without = inside(ink_of(passes, shading="scene", albedo_tone=False)).mean()
+    assert with_albedo >= 0.35 and without == 0  # fully lit: no ink without the albedo's tone
+
+
+def test_bad_parameters_are_refused():
+    with pytest.raises(toon_core.ParameterError, match="spacing"):
+        HatchParams(spacing=0.5)
+    with pytest.raises(toon_core.ParameterError, match="anchor"):
+        HatchParams(anchor="object")
