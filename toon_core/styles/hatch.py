@@ -68,12 +68,17 @@ LEVEL_OFFSET = 0.5
 
 
 def tone_darkness(intensity: np.ndarray, *, white_threshold: float = 0.8) -> np.ndarray:
-    """The ink coverage a display intensity asks for: ``MAX_INK * (1 - I / t)`` below ``t``, else 0."""
+    """The ink coverage a display intensity asks for: ``MAX_INK * (1 - I / t)`` below ``t``, else 0.
+
+    Coverage under 1/512 (invisible in 8 bits) is 0.
+    """
     if white_threshold <= 0:
         return np.zeros(np.shape(intensity), np.float32)
     darkness = np.float32(1) - np.asarray(intensity, np.float32) * np.float32(1 / white_threshold)
     darkness = np.clip(darkness, np.float32(0), np.float32(1))
-    return darkness * np.float32(MAX_INK)
+    darkness *= np.float32(MAX_INK)
+    # less than an 8-bit step of ink (a rounding error away from the threshold) is none
+    return np.where(darkness < np.float32(1 / 512), np.float32(0), darkness)
 
 
 def _density(coverage: float) -> float:
