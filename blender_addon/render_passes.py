@@ -46,6 +46,7 @@ import numpy as np
 
 from toon_core import ToonError
 from toon_core.camera import openexr_matrices
+from toon_core.io.atomic import atomic_path
 from toon_core.io.exr import add_header_attributes
 
 __all__ = [
@@ -406,17 +407,12 @@ def _save_render_result(scene, target: Path) -> None:
         raise RenderSetupError(f"Cannot write {target}: it is a folder; give a file name ending in .exr")
     world_to_camera, world_to_ndc = camera_matrices(scene)
     # Whole or not at all: a failure leaves no file without its matrices at ``target``.
-    partial = target.with_name(f".{target.stem}.{os.getpid()}.partial.exr")
-    try:
+    with atomic_path(target) as partial:
         try:
             result.save_render(str(partial), scene=scene)
         except RuntimeError as error:
             raise RenderSetupError(f"Could not write {target}: {error}") from None
         add_header_attributes(partial, {"worldToCamera": world_to_camera, "worldToNDC": world_to_ndc})
-        os.replace(partial, target)
-    finally:
-        with contextlib.suppress(OSError):
-            partial.unlink()
 
 
 def _absolute(path: str | os.PathLike) -> Path:
