@@ -8,7 +8,7 @@
 Never imports Blender: it runs on EXR files from any renderer.
 """
 
-from .errors import ParameterError, PassError, ToonError
+from .errors import ParameterError, PassError, ToonError, ToonWarning
 from .io.exr import read_passes, write_passes
 from .io.image_io import write_image
 from .styles.params import (
@@ -33,6 +33,7 @@ __all__ = [
     "StyleParams",
     "ToonError",
     "ToonParams",
+    "ToonWarning",
     "parameter_specs",
     "preset",
     "read_passes",

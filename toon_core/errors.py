@@ -17,3 +17,7 @@ class PassError(ToonError):
 
 class ParameterError(ToonError):
     """A style parameter is unknown or outside its valid range."""
+
+
+class ToonWarning(UserWarning):
+    """Something the user should know about a result that is still written (e.g. black materials)."""

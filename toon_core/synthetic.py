@@ -114,3 +114,106 @@ def still_life(width: int = 320, height: int = 240) -> Passes:
         world_to_ndc=pinhole_world_to_ndc(width, height),
         source="synthetic still life",
     )
+
+
+def sphere_on_floor(
+    width: int = 480,
+    height: int = 270,
+    *,
+    noise_seed: int | None = None,
+    textured: bool = False,
+    emissive: bool = False,
+    object_ids: bool = True,
+) -> Passes:
+    """A white sphere resting on a floor under a sun, casting a hard shadow; red bounce light near it.
+
+    noise_seed : None for noise-free light; else the light carries seeded noise
+        like a 16-sample Cycles render (:func:`noisy_light`).
+    textured : the floor's albedo is a checkerboard (squares of 0.25 scene units).
+    emissive : a small emission-only sphere (no diffuse colour) floats on the left.
+    object_ids : fill ``object_id`` (floor 1, sphere 2, emitter 3); the object index always.
+    """
+    rays = camera_rays(width, height)
+    centre = np.array([0.0, -0.2, -5.0], np.float32)
+    objects = [(_floor(rays, -1.0, 3.2), 1), (_sphere(rays, centre, 0.8), 2)]
+    emitter_centre = np.array([-1.7, 0.3, -5.5], np.float32)
+    if emissive:
+        objects.append((_sphere(rays, emitter_centre, 0.35), 3))
+    distance = np.full((height, width), np.inf, np.float32)
+    normal = np.zeros((height, width, 3), np.float32)
+    index = np.zeros((height, width), np.float32)
+    for (t, n), number in objects:
+        nearer = t < distance
+        distance = np.where(nearer, t, distance)
+        normal[nearer] = n[nearer]
+        index[nearer] = number
+    hit = np.isfinite(distance)
+    point = rays * np.where(hit, distance, 0)[..., None]
+    albedo = np.zeros((height, width, 3), np.float32)
+    floor, ball, emitter = index == 1, index == 2, index == 3
+    albedo[ball] = (0.8, 0.8, 0.8)
+    if textured:
+        checker = (np.floor(point[..., 0] / 0.25) + np.floor(point[..., 2] / 0.25)) % 2 == 0
+        albedo[floor] = np.where(checker[floor, None], (0.75, 0.7, 0.6), (0.3, 0.35, 0.45))
+    else:
+        albedo[floor] = (0.6, 0.6, 0.55)
+    sun = np.array([0.55, 0.7, 0.35], np.float32)
+    sun /= np.linalg.norm(sun)
+    direct = np.maximum(normal @ sun, 0)
+    # the sphere's cast shadow on the floor: does the ray from the floor point to the sun hit it?
+    offset = point - centre
+    b = offset @ sun
+    c = np.einsum("...i,...i->...", offset, offset) - 0.8 ** 2
+    shadowed = floor & (b * b - c > 0) & (b < 0)
+    direct[shadowed] = 0
+    sky = np.array([0.10, 0.12, 0.17], np.float32)
+    indirect = np.where(hit[..., None], sky, 0).astype(np.float32)
+    contact = np.array([0.0, -1.0, -5.0], np.float32)
+    near_ball = np.exp(-np.sum((point - contact) ** 2, axis=-1) / 0.5).astype(np.float32)
+    indirect[floor] += near_ball[floor, None] * np.float32([0.30, 0.06, 0.04])  # red bounce
+    direct_rgb = np.where(hit[..., None], direct[..., None] * np.float32([1.0, 0.97, 0.9]), 0).astype(np.float32)
+    if noise_seed is None:
+        light = direct_rgb + indirect
+    else:
+        light = noisy_light(direct_rgb, indirect, seed=noise_seed)
+    emission = None
+    if emissive:
+        emission = np.zeros((height, width, 3), np.float32)
+        emission[emitter] = (2.0, 0.9, 0.2)
+        light[emitter] = 0  # no diffuse component: the diffuse passes are black there
+    depth = np.where(hit, distance * -rays[..., 2], BACKGROUND).astype(np.float32)
+    return Passes(
+        depth=depth,
+        normal=normal,
+        albedo=albedo,
+        light=light.astype(np.float32),
+        alpha=hit.astype(np.float32),
+        object_index=index,
+        emission=emission,
+        object_id=index.copy() if object_ids else None,
+        world_to_camera=np.diag([1, 1, -1, 1]).astype(np.float32),
+        source="synthetic sphere on a floor",
+    )
+
+
+def noisy_light(direct: np.ndarray, indirect: np.ndarray, *, seed: int,
+                direct_noise: float = 0.02, indirect_noise: float = 0.4) -> np.ndarray:
+    """(H, W, 3) direct + indirect light with path-tracing-like noise, seeded.
+
+    Measured on still_life.blend at 480x270 (16 vs 1024 samples, Cycles): the
+    direct light of a sun is nearly clean (relative error ~1-2 %), the indirect
+    light has ~20 % median and ~40 % standard relative error, partly per
+    channel (coloured speckle), with rare bright outliers.  Here: direct x
+    (1 + N(0, direct_noise)); indirect x a mean-1 gamma factor, half shared by
+    the channels and half per channel, with relative deviation ``indirect_noise``;
+    one pixel in 2000 is a firefly (x 4).
+    """
+    rng = np.random.default_rng(seed)
+    shape = direct.shape[:2]
+    shape_k = 0.5 / indirect_noise ** 2  # two halves, each gamma(k)/k with variance 1/k
+    shared = rng.gamma(shape_k, 1 / shape_k, shape)[..., None]
+    own = rng.gamma(shape_k, 1 / shape_k, shape + (3,))
+    factor = 0.5 * shared + 0.5 * own
+    factor[rng.random(shape) < 1 / 2000] *= 4
+    noisy = direct * (1 + rng.normal(0, direct_noise, shape))[..., None] + indirect * factor
+    return np.maximum(noisy, 0).astype(np.float32)

@@ -60,7 +60,7 @@ def test_channels_mode_quantises_each_channel_into_n_levels():
     assert rgb == pytest.approx(expected, abs=1e-6)
 
 
-def test_scene_shading_quantises_albedo_times_light():
+def test_scene_shading_quantises_the_light_on_a_white_surface():
     light = np.zeros((2, 3, 3), np.float32)
     light[:, 0], light[:, 1], light[:, 2] = 0.0, 0.2, 1.0
     passes = flat_passes(np.full((2, 3), 2.0), albedo=np.ones((2, 3, 3), np.float32), light=light)
@@ -95,14 +95,19 @@ def test_transparent_background_and_white_background():
     assert opaque.dtype == np.float32 and opaque.shape == (6, 6, 4)
 
 
-def test_unlit_pixels_take_the_albedo_hue_and_black_stays_black():
+@pytest.mark.parametrize("band_source", ["light", "lit_colour"])
+def test_unlit_pixels_take_the_albedo_hue_and_black_stays_black(band_source):
     albedo = np.float32([[[0.6, 0.3, 0.1], [0.0, 0.0, 0.0]]])
     light = np.zeros((1, 2, 3), np.float32)  # no light reaches either pixel: band 0
     passes = flat_passes(np.full((1, 2), 2.0), albedo=albedo, light=light)
-    rgb = toon_core.stylize(passes, "toon", inner_lines=False, outer_lines=False)[0, :, :3]
+    rgb = toon_core.stylize(passes, "toon", inner_lines=False, outer_lines=False,
+                            band_source=band_source)[0, :, :3]
     unlit = srgb_decode(rgb[0])
     assert unlit / unlit.sum() == pytest.approx(albedo[0, 0] / albedo[0, 0].sum(), rel=1e-3)
-    assert float(srgb_encode(luminance(unlit))) == pytest.approx(1 / 5, abs=2e-3)  # the darkest band
+    if band_source == "light":  # the albedo times the darkest band's light, decode(1/5)
+        assert unlit == pytest.approx(albedo[0, 0] * srgb_decode(np.float32(0.2)), rel=1e-3)
+    else:  # the darkest band's display intensity
+        assert float(srgb_encode(luminance(unlit))) == pytest.approx(1 / 5, abs=2e-3)
     assert np.all(rgb[1] == 0)
 
 

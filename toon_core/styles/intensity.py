@@ -1,20 +1,30 @@
-"""The light that the styles quantise: a shaded colour and its display-referred intensity.
+"""The light that the styles quantise, and the surface colour it multiplies.
 
-Intensity is the sRGB-encoded luminance of the shaded colour, in [0, 1]: the
-scale an artist sees, so band edges and thresholds look evenly spaced.
+A shading mode gives, per pixel, a *surface* colour (albedo plus emission: the
+colour at full light) and a *light level* (linear, 1 = full light): the
+smoothed luminance of the diffuse light passes (scene), max(0, n . v)
+(headlight) or 1 (flat).  Toon bands quantise the light level and colour the
+band with the surface colour, so textures keep their detail; the lit colour
+(albedo x light + emission) is there for the original's way of banding it.
+
+Intensities are display-referred: the sRGB encoding of a linear luminance,
+in [0, 1], the scale an artist sees.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import warnings
 from functools import cached_property
 
 import numpy as np
 
 from ..colour import luminance, srgb_encode
-from ..errors import PassError
+from ..errors import PassError, ToonWarning
 from ..passes import Passes
-from .smoothing import light_smoothing_ratio
+from .smoothing import identity_of, smooth_light
+
+UNCOLOURED_FRACTION = 0.5
+"""Warn when more than this fraction of the foreground has neither diffuse colour nor emission."""
 
 
 def resolve_shading(passes: Passes, shading: str) -> str:
@@ -44,51 +54,135 @@ def resolve_shading(passes: Passes, shading: str) -> str:
     return shading
 
 
-@dataclass(frozen=True)
 class Shading:
-    """A frame lit by one shading mode.
+    """A frame lit by one shading mode; every piece is computed when first asked for.
 
-    colour : (H, W, 3) linear lit colour (albedo x light); its hue is what toon keeps.
-    colour_luminance : (H, W) linear luminance of ``colour``.
-    lit_luminance : (H, W) linear luminance after light smoothing.
-    intensity : (H, W) display intensity in [0, 1] that the styles quantise:
-        ``lit_luminance`` sRGB-encoded (computed when first asked for).
+    surface : (H, W, 3) linear albedo + emission: the colour at full light.
+    surface_luminance : (H, W) its linear luminance.
+    light_level : (H, W) linear light level: the (smoothed) diffuse light's
+        luminance, n . v or 1, where emission counts as full light in proportion
+        to its share of the surface colour.  What toon bands quantise.
+    lit_luminance : (H, W) linear luminance of the lit surface, surface_luminance x light_level.
+    intensity : (H, W) display intensity of ``lit_luminance`` in [0, 1] (pen's shading).
+    lit_colour : (H, W, 3) linear albedo x light + emission, with the RGB light
+        smoothed as one (hue and brightness from the same filtered light).
+    lit_colour_luminance : (H, W) its linear luminance.
     """
 
-    colour: np.ndarray
-    colour_luminance: np.ndarray
-    lit_luminance: np.ndarray
+    def __init__(self, passes: Passes, mode: str, light_smoothing: int = 0):
+        if mode not in ("scene", "headlight", "flat"):
+            raise ValueError(f"unresolved shading mode {mode!r}")
+        self.passes = passes
+        self.mode = mode
+        self.light_smoothing = light_smoothing if mode == "scene" else 0
+
+    @cached_property
+    def surface(self) -> np.ndarray:
+        if self.passes.emission is None:
+            return self.passes.albedo
+        return self.passes.albedo + np.fmax(self.passes.emission, np.float32(0))
+
+    @cached_property
+    def surface_luminance(self) -> np.ndarray:
+        return luminance(self.surface)
+
+    @cached_property
+    def _diffuse_level(self) -> np.ndarray:
+        """(H, W) the light's own level, before emission is mixed in."""
+        if self.mode == "scene":
+            return self._smoothed(luminance(self.passes.light))
+        if self.mode == "headlight":
+            return np.maximum(self.passes.camera_normals()[..., 2], np.float32(0))
+        return np.ones(self.passes.shape, np.float32)
+
+    @cached_property
+    def light_level(self) -> np.ndarray:
+        level = self._diffuse_level
+        if self.passes.emission is None:
+            return level
+        # emission is light the surface makes itself: full light for its share of the colour
+        diffuse = luminance(self.passes.albedo)
+        total = self.surface_luminance
+        mixed = diffuse * level
+        mixed += total - diffuse
+        return np.divide(mixed, total, out=level.copy(), where=total > 0)
+
+    @cached_property
+    def lit_luminance(self) -> np.ndarray:
+        return self.surface_luminance * self.light_level
 
     @cached_property
     def intensity(self) -> np.ndarray:
         return srgb_encode(self.lit_luminance)
 
+    @cached_property
+    def lit_colour(self) -> np.ndarray:
+        albedo = self.passes.albedo
+        if self.mode == "scene":
+            colour = albedo * self._smoothed(self.passes.light)
+        elif self.mode == "headlight":
+            colour = albedo * self._diffuse_level[..., None]
+        else:
+            colour = albedo.copy()
+        if self.passes.emission is not None:
+            colour += np.fmax(self.passes.emission, np.float32(0))
+        return colour
+
+    @cached_property
+    def lit_colour_luminance(self) -> np.ndarray:
+        return luminance(self.lit_colour)
+
+    def _smoothed(self, light: np.ndarray) -> np.ndarray:
+        passes = self.passes
+        if self.light_smoothing <= 0:
+            return light
+        return smooth_light(light, self.light_smoothing, foreground=passes.foreground,
+                            depth=passes.depth, normal=passes.normal,
+                            identity=identity_of(passes.object_id, passes.object_index))
+
 
 def shade(passes: Passes, shading: str, *, light_smoothing: int = 0) -> Shading:
     """Light the passes with ``shading`` (scene, headlight or flat; not auto).
 
-    scene: albedo x the diffuse light; the light's brightness is box-blurred over
-    ``light_smoothing`` pixels (foreground only) to hide render noise, which
-    changes the intensity but not the hue.
-    headlight: albedo x max(0, n . v), with n in camera space and v the view axis,
-    as the original shaders did.
-    flat: albedo alone.
+    scene: the diffuse light passes, smoothed over ``light_smoothing`` pixels
+    without crossing edges (:mod:`toon_core.styles.smoothing`).
+    headlight: max(0, n . v), with n in camera space and v the view axis, as the
+    original shaders did.  flat: full light everywhere.
     """
-    if shading == "scene":
-        colour = passes.albedo * passes.light
-    elif shading == "headlight":
-        facing = np.maximum(passes.camera_normals()[..., 2], np.float32(0))
-        colour = passes.albedo * facing[..., None]
-    elif shading == "flat":
-        colour = passes.albedo
+    return Shading(passes, shading, light_smoothing)
+
+
+def warn_if_uncoloured(passes: Passes) -> bool:
+    """Warn (:class:`ToonWarning`) when most of the foreground has no diffuse colour and no emission.
+
+    Returns True when it warned.  Such pixels come out black: typically
+    emission-only or unlit (glTF) materials, whose colour is only in the
+    emission pass.
+    """
+    sample = (slice(None, None, 2), slice(None, None, 2))  # every 4th pixel tells the fraction
+    foreground = passes.foreground[sample]
+    count = int(np.count_nonzero(foreground))
+    if count == 0:
+        return False
+    colour = None
+    for image in (passes.albedo, passes.emission):
+        if image is not None:
+            for c in range(3):
+                plane = image[sample + (c,)]
+                colour = plane if colour is None else np.fmax(colour, plane)
+    dark = np.count_nonzero((colour <= np.float32(1e-4)) & foreground)
+    if dark <= UNCOLOURED_FRACTION * count:
+        return False
+    where = f"{passes.source}: " if passes.source else ""
+    if passes.emission is None:
+        advice = ("Likely unlit or emission-only materials: enable the Emission pass in Blender "
+                  "(View Layer Properties ▸ Passes ▸ Light ▸ Emission) and render again.")
     else:
-        raise ValueError(f"unresolved shading mode {shading!r}")
-    lum = luminance(colour)
-    lit = lum
-    if shading == "scene" and light_smoothing > 0:
-        ratio, blurred_light = light_smoothing_ratio(passes.light, light_smoothing, passes.foreground)
-        lit = lum * ratio
-        unlit = np.flatnonzero((ratio <= 0) & passes.foreground)
-        if unlit.size:  # no light sampled here: grey light at the blurred level
-            lit.reshape(-1)[unlit] = luminance(passes.albedo.reshape(-1, 3)[unlit]) * blurred_light.reshape(-1)[unlit]
-    return Shading(colour=colour, colour_luminance=lum, lit_luminance=lit)
+        advice = "The emission pass is black there too: check the materials' colours."
+    warnings.warn(
+        f"{where}{dark / count:.0%} of the foreground has no diffuse colour and no emission, "
+        f"so it comes out black. {advice}",
+        ToonWarning,
+        stacklevel=3,
+    )
+    return True

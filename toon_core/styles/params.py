@@ -23,6 +23,7 @@ SHADING_MODES = ("auto", "scene", "headlight", "flat")
 DEPTH_THRESHOLD_MODES = ("relative", "absolute")
 COLOUR_MODES = ("value", "channels")
 PEN_CURVES = ("square", "linear")
+BAND_SOURCES = ("light", "lit_colour")
 
 
 def _param(default: Any, help: str, *, minimum=None, maximum=None, choices=None):
@@ -106,8 +107,9 @@ class StyleParams:
     )
     light_smoothing: int = _param(
         4,
-        "Blur the diffuse light passes over this radius in pixels before shading, "
-        "to hide path-tracing noise (scene shading only; 0 turns it off).",
+        "Smooth the diffuse light passes over this radius in pixels before shading, "
+        "to hide path-tracing noise; the smoothing stops at silhouettes, depth jumps, "
+        "creases, object boundaries and sharp shadow edges (scene shading only; 0 turns it off).",
         minimum=0,
         maximum=16,
     )
@@ -150,6 +152,14 @@ class ToonParams(StyleParams):
         "value: quantise the intensity and keep the hue; channels: quantise R, G "
         "and B separately (the original shader's look).",
         choices=COLOUR_MODES,
+    )
+    band_source: str = _param(
+        "light",
+        "light: the bands quantise the light (the diffuse light passes, or n.v for "
+        "headlight) and the surface colour multiplies the banded light, so textures "
+        "keep their detail; lit_colour: the bands quantise albedo x light (the original "
+        "shader). Flat shading bands the albedo's own intensity either way.",
+        choices=BAND_SOURCES,
     )
     inner_line_darkness: float = _param(
         0.3, "Inner lines are the toon colour times this.", minimum=0.0, maximum=1.0

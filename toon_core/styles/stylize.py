@@ -56,7 +56,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..passes import Passes
 from . import hatch, pen, sketch, toon  # noqa: F401  (style modules register themselves on import)
-from .intensity import Shading, resolve_shading, shade
+from .intensity import Shading, resolve_shading, shade, warn_if_uncoloured
 from .antialias import foreground_coverage, line_coverage
 from .compose import union
 from .neighbours import mark_pairs, widen
@@ -100,6 +100,7 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
         )
     resolved = {name: _params(style, {}) for name, style in styles.items()}
     entries = {name: style_entry(params) for name, params in resolved.items()}
+    warn_if_uncoloured(passes)  # black materials: say why, once per call
     height, width = passes.shape
     widest = max((p.line_width for p in resolved.values()), default=1)
     box = _foreground_box(passes.foreground, 1 + widest)

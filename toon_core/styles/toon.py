@@ -1,8 +1,10 @@
-"""Toon shading: intensity quantised into flat bands.
+"""Toon shading: the light quantised into flat bands, painted with the surface colour.
 
-Band k of N covers intensity [k/N, (k+1)/N); the top band includes 1.  Band k
-is drawn at display intensity (k + 1)/N, so the brightest band shows the full
-colour and the darkest is never black.
+Band k of N covers display intensity [k/N, (k+1)/N) of what is banded (the
+light level, or the lit colour's intensity); the top band includes 1.  Band k
+stands for (k + 1)/N, so the brightest band shows the full colour and the
+darkest is never black.  No band is ever clipped: a colour whose channel would
+pass 1 is scaled down as a whole, keeping its R:G:B.
 """
 
 from __future__ import annotations
@@ -39,56 +41,101 @@ def band_level(intensity: np.ndarray, layers: int) -> np.ndarray:
     return (band_index(intensity, layers) + 1).astype(np.float32) / np.float32(layers)
 
 
-def toon_colour(
-    shaded: np.ndarray,
+def band_colour(
+    base: np.ndarray,
     bands: np.ndarray,
-    albedo: np.ndarray,
     *,
     layers: int,
-    colour_mode: str = "value",
-    shaded_luminance: np.ndarray | None = None,
-    foreground: np.ndarray | None = None,
+    scale: str,
+    base_luminance: np.ndarray | None = None,
     out: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(H, W, 3) display-referred toon colour.
+    """(H, W, 3) display-referred colour of each pixel's band: ``base`` scaled, never clipped.
 
     Parameters
     ----------
-    shaded : (H, W, 3) linear lit colour.
-    bands : (H, W) int band of each pixel, from :func:`band_index` of its intensity.
-    albedo : (H, W, 3) linear albedo, for the hue where the shaded colour is black.
+    base : (H, W, 3) linear colour the band is painted with (its R:G:B is kept).
+    bands : (H, W) int band of each pixel, in [0, layers - 1].
     layers : number of bands N.
-    colour_mode : ``value`` scales the colour so its display intensity is exactly
-        the band's level, keeping its hue; ``channels`` quantises the sRGB R, G and
-        B values separately into N levels each.
-    shaded_luminance : (H, W) linear luminance of ``shaded``, if already known.
-    foreground : (H, W) bool, optional: where the colour matters (unlit background
-        pixels are then left black rather than given the albedo's hue).
+    scale : ``light``: band k multiplies ``base`` by the light level decode((k + 1)/N),
+        so a textured surface keeps its detail; ``intensity``: ``base`` is scaled so
+        its luminance is decode((k + 1)/N), i.e. the band is drawn at display
+        intensity (k + 1)/N.
+    base_luminance : (H, W) linear luminance of ``base``, if known (``intensity`` only).
     out : (H, W, 3) array to write into (a view of a larger picture is fine).
+
+    Either way, where a channel would pass 1 the colour is scaled down until the
+    largest channel is 1, so the band keeps the hue of ``base`` (no bleaching).
+    A black ``base`` stays black.
     """
     if out is None:
         out = planar(bands.shape)
-    if colour_mode == "channels":
-        for c in range(3):
-            out[..., c] = band_level(srgb_encode(shaded[..., c]), layers)
-        return out
     levels = srgb_decode((np.arange(layers, dtype=np.float32) + 1) / np.float32(layers))
-    target = np.take(levels, bands)  # the linear luminance each pixel must reach
-    lum = luminance(shaded) if shaded_luminance is None else shaded_luminance
-    scale = np.divide(target, lum, out=np.zeros_like(lum), where=lum > 0)
-    channel, work, spare = (np.empty_like(scale) for _ in range(3))  # reused for every channel
+    factor = np.take(levels, bands)  # the linear level each pixel's band stands for
+    if scale == "intensity":
+        lum = luminance(base) if base_luminance is None else base_luminance
+        np.divide(factor, lum, out=factor, where=lum > 0)
+        factor[lum <= 0] = 0
+    elif scale != "light":
+        raise ValueError(f"scale must be 'light' or 'intensity', got {scale!r}")
+    brightest = np.fmax(np.fmax(base[..., 0], base[..., 1]), base[..., 2])
+    brightest *= factor
+    over = brightest > 1
+    if over.any():  # the top band of a saturated colour: the largest channel at 1, hue kept
+        np.divide(factor, brightest, out=factor, where=over)
+    channel, work, spare = (np.empty_like(factor) for _ in range(3))  # reused for every channel
     for c in range(3):
-        np.multiply(shaded[..., c], scale, out=channel)
-        np.fmin(channel, np.float32(1), out=channel)  # non-negative: only the top needs clipping
+        np.multiply(base[..., c], factor, out=channel)
+        np.fmin(channel, np.float32(1), out=channel)  # rounding only
+        np.fmax(channel, np.float32(0), out=channel)
         encode_in_place(channel, work, spare, out=out[..., c])
-    unlit = np.flatnonzero(lum <= 0 if foreground is None else (lum <= 0) & foreground)
-    if unlit.size:  # black in the shaded colour: take the hue from the albedo (black stays black)
-        albedo_unlit = albedo.reshape(-1, 3)[unlit]
-        albedo_lum = luminance(albedo_unlit)
-        hue_scale = np.divide(target.reshape(-1)[unlit], albedo_lum, out=np.zeros_like(albedo_lum),
-                              where=albedo_lum > 0)
-        out[np.unravel_index(unlit, bands.shape)] = srgb_encode(albedo_unlit * hue_scale[:, None])
     return out
+
+
+def channel_colour(lit: np.ndarray, *, layers: int, out: np.ndarray | None = None) -> np.ndarray:
+    """(H, W, 3): the sRGB R, G and B of ``lit`` quantised separately into N levels (the original shader)."""
+    if out is None:
+        out = planar(lit.shape[:2])
+    for c in range(3):
+        out[..., c] = band_level(srgb_encode(lit[..., c]), layers)
+    return out
+
+
+def toon_colour(
+    shading,
+    *,
+    layers: int,
+    band_source: str = "light",
+    colour_mode: str = "value",
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """(H, W, 3) display-referred toon colour of a :class:`~toon_core.styles.intensity.Shading`.
+
+    band_source ``light``: bands of the light level (scene: the diffuse light;
+    headlight: n . v), each painted as the surface colour times the band's light,
+    so textures keep their detail.  ``lit_colour``: bands of the lit colour's
+    intensity, painted with the lit colour's hue (the original shader).  Flat
+    shading bands the surface colour's own intensity either way.
+    colour_mode ``channels`` quantises R, G and B of the lit colour separately.
+    """
+    if colour_mode == "channels":
+        return channel_colour(shading.lit_colour, layers=layers, out=out)
+    if shading.mode == "flat":
+        bands = band_index_of_luminance(shading.surface_luminance, layers)
+        return band_colour(shading.surface, bands, layers=layers, scale="intensity",
+                           base_luminance=shading.surface_luminance, out=out)
+    if band_source == "lit_colour":
+        bands = band_index_of_luminance(shading.lit_colour_luminance, layers)
+        lit = shading.lit_colour
+        # where no light arrives, the band's hue is the surface's (black stays black)
+        dark = shading.lit_colour_luminance <= 0
+        base = np.where(dark[..., None], shading.surface, lit) if dark.any() else lit
+        base_luminance = np.where(dark, shading.surface_luminance, shading.lit_colour_luminance)
+        return band_colour(base, bands, layers=layers, scale="intensity", base_luminance=base_luminance, out=out)
+    if band_source != "light":
+        raise ValueError(f"band_source must be 'light' or 'lit_colour', got {band_source!r}")
+    bands = band_index_of_luminance(shading.light_level, layers)
+    return band_colour(shading.surface, bands, layers=layers, scale="light", out=out)
 
 
 # The toon style's entry in the style table (see toon_core/styles/stylize.py).
@@ -100,11 +147,8 @@ from .registry import register_style  # noqa: E402
 
 def paint(work, params: ToonParams, out: np.ndarray) -> np.ndarray:
     """The toon colour with its lines, over white, into ``out`` (h, w, 3); returns ``out``."""
-    lit = work.shading(params)
-    bands = band_index_of_luminance(lit.lit_luminance, params.layers)
-    rgb = toon_colour(lit.colour, bands, work.passes.albedo, layers=params.layers,
-                      colour_mode=params.colour_mode, shaded_luminance=lit.colour_luminance,
-                      foreground=work.passes.foreground, out=out)
+    rgb = toon_colour(work.shading(params), layers=params.layers, band_source=params.band_source,
+                      colour_mode=params.colour_mode, out=out)
     return compose.lines_over_colour(rgb, fill=work.fill(params), outer=work.outer(params),
                                      inner=work.inner(params), inner_darkness=params.inner_line_darkness,
                                      debug=params.debug)
