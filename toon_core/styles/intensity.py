@@ -159,7 +159,8 @@ def warn_if_uncoloured(passes: Passes) -> bool:
     emission-only or unlit (glTF) materials, whose colour is only in the
     emission pass.
     """
-    sample = (slice(None, None, 2), slice(None, None, 2))  # every 4th pixel tells the fraction
+    step = 2 if passes.depth.size > 250_000 else 1  # every 4th pixel of a large frame tells the fraction
+    sample = (slice(None, None, step), slice(None, None, step))
     foreground = passes.foreground[sample]
     count = int(np.count_nonzero(foreground))
     if count == 0:
