@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import re
 import signal
 import sys
@@ -256,6 +257,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("toon-core: interrupted", file=sys.stderr)
         return INTERRUPTED
+    except Exception as error:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if os.environ.get("TOON_CORE_DEBUG"):
+            raise
+        print(f"toon-core: unexpected error: {type(error).__name__}: {error} "
+              "(set TOON_CORE_DEBUG=1 for the traceback, and please report it)", file=sys.stderr)
+        return FAILED
 
 
 if __name__ == "__main__":

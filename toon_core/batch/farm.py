@@ -8,7 +8,7 @@ Each :class:`~toon_core.batch.jobs.FrameJob` becomes one task (``client.submit``
 with ``retries=``), and results stream back with ``as_completed`` as frames
 finish, so the per-frame lines, the summary and the exit code are the client's,
 exactly as for a local run.  Paths in the jobs must mean the same on every
-machine (shared storage).  Outputs are written atomically on the workers: a
+machine (shared storage); relative paths are made absolute on the client.  Outputs are written atomically on the workers: a
 task that Dask runs again after its worker was lost writes the whole file
 again under the same name, never a second copy, and the lost worker's hidden
 temporary file is removed by the next writer of that file (or by the client's
@@ -19,6 +19,7 @@ Requires the ``farm`` extra: ``pip install 'toon_core[farm]'`` (``dask[distribut
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import uuid
 from typing import Callable, Iterable
@@ -90,15 +91,17 @@ def run_on_cluster(
                 results.append(item)
                 report(item)
                 continue
-            future = client.submit(call_work, work, item, retries=retries, pure=False,
+            future = client.submit(call_work, work, _absolute(item), retries=retries, pure=False,
                                    key=f"toon-frame-{token}-{number}")
             futures[future] = item
-        for future in as_completed(list(futures)):
+        for future in as_completed(list(futures), loop=client.loop):
             job = futures[future]
             try:
-                result = future.result()
+                result = dataclasses.replace(future.result(), job=job)  # the paths as the user wrote them
             except Exception as error:  # noqa: BLE001
                 result = FrameResult(job, error=f"{job.source}: lost on the cluster: {error_message(error)}")
+            future.release()  # done with it: a worker lost later must not make Dask compute it again
+            del futures[future]
             results.append(result)
             report(result)
     except BaseException:
@@ -112,3 +115,103 @@ def run_on_cluster(
         if client is not scheduler:
             client.close()
     return results
+
+
+def _absolute(job: FrameJob) -> FrameJob:
+    """The job with absolute paths: a worker's current folder is not the client's."""
+    return FrameJob(job.frame, job.source.absolute(), {style: path.absolute() for style, path in job.outputs.items()})
+
+
+class LocalFarm:
+    """A Dask cluster on this machine, of separate processes: ``dask scheduler`` and
+    ``workers`` x ``dask worker`` (one thread each, no nanny), on 127.0.0.1 and random ports.
+
+        with LocalFarm(workers=2) as farm:
+            run_jobs(jobs, work, scheduler=farm.address)
+            farm.workers[0].kill()          # a lost machine
+
+    The same commands as on a real farm, for trying it on one machine and for
+    tests.  Workers run ``python`` (default: this interpreter), so they import
+    this checkout's packages (and bpy where that Python has it).  Everything is
+    stopped on exit.
+    """
+
+    def __init__(self, workers: int = 2, *, python: str | None = None, directory=None,
+                 timeout: float = 60.0) -> None:
+        import sys
+        import tempfile
+        from pathlib import Path
+
+        self.count = workers
+        self.python = python or sys.executable
+        self._own_directory = directory is None
+        self.directory = Path(directory or tempfile.mkdtemp(prefix="toon-farm-"))
+        self.timeout = timeout
+        self.address: str | None = None
+        self.scheduler = None
+        self.workers: list = []
+
+    def __enter__(self) -> "LocalFarm":
+        import json
+        import subprocess
+        import time
+
+        self.directory.mkdir(parents=True, exist_ok=True)
+        file = self.directory / "scheduler.json"
+        log = open(self.directory / "dask.log", "ab")
+        common = dict(stdout=log, stderr=subprocess.STDOUT, cwd=self.directory)
+        try:
+            self.scheduler = subprocess.Popen(
+                [self.python, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+                 "--no-dashboard", "--scheduler-file", str(file)], **common)
+            deadline = time.monotonic() + self.timeout
+            while not file.exists() or not file.read_text().strip().endswith("}"):
+                if self.scheduler.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError(f"dask scheduler did not start; see {self.directory / 'dask.log'}")
+                time.sleep(0.1)
+            self.address = json.loads(file.read_text())["address"]
+            for number in range(self.count):
+                self.workers.append(self.start_worker(f"worker-{number}", log))
+            client = connect(self.address, timeout=self.timeout)
+            try:
+                client.wait_for_workers(self.count, timeout=self.timeout)
+            finally:
+                client.close()
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        finally:
+            log.close()
+        return self
+
+    def start_worker(self, name: str, log=None):
+        """Start one more ``dask worker`` process (returns its Popen)."""
+        import subprocess
+
+        output = log or open(self.directory / "dask.log", "ab")
+        try:
+            return subprocess.Popen(
+                [self.python, "-m", "dask", "worker", self.address, "--nthreads", "1", "--no-nanny",
+                 "--no-dashboard", "--name", name, "--host", "127.0.0.1",
+                 "--local-directory", str(self.directory / name)],
+                stdout=output, stderr=subprocess.STDOUT, cwd=self.directory)
+        finally:
+            if log is None:
+                output.close()
+
+    def __exit__(self, *exc) -> None:
+        import shutil
+        import subprocess
+
+        for process in [*self.workers, self.scheduler]:
+            if process is not None and process.poll() is None:
+                process.terminate()
+        for process in [*self.workers, self.scheduler]:
+            if process is not None:
+                try:
+                    process.wait(10)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait(5)
+        if self._own_directory:
+            shutil.rmtree(self.directory, ignore_errors=True)

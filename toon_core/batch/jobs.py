@@ -51,14 +51,14 @@ class FrameJob:
 
     def label(self) -> str:
         """The outputs in one short string: ``out/shot_0007_{toon,pen}.png``."""
-        paths = [str(p) for p in self.outputs.values()]
+        paths = {style: str(path) for style, path in self.outputs.items()}
         if len(paths) > 1:
-            prefix = os.path.commonprefix(paths)
-            suffix = os.path.commonprefix([p[len(prefix):][::-1] for p in paths])[::-1]
-            middles = [p[len(prefix): len(p) - len(suffix)] for p in paths]
-            if all(middles):
-                return f"{prefix}{{{','.join(middles)}}}{suffix}"
-        return ", ".join(paths)
+            first, path = next(iter(paths.items()))
+            at = path.rfind(first)
+            prefix, suffix = path[:at], path[at + len(first):]
+            if at >= 0 and all(p == f"{prefix}{style}{suffix}" for style, p in paths.items()):
+                return f"{prefix}{{{','.join(paths)}}}{suffix}"
+        return ", ".join(paths.values())
 
 
 @dataclass(frozen=True)
