@@ -117,8 +117,9 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False,
         missing = set(expected) - set(channels)
         if _is_memory_error(" ".join(said)) or _cannot_allocate(windows, declared, missing):
             raise PassError(_out_of_memory(path, size, values))
-        lost = ", ".join(sorted(missing)[:6])
-        detail = next((line.strip() for line in said if line.strip()), "")
+        shown = sorted(missing)
+        lost = ", ".join(shown[:3]) + (f" and {len(shown) - 3} more" if len(shown) > 3 else "")
+        detail = next((line.strip() for line in said if line.strip()), "").removeprefix(f"{path}: ")
         raise PassError(
             f"{path}: the file is truncated or damaged (no pixel data for {lost}"
             f"{'; OpenEXR: ' + ' '.join(detail.split()) if detail else ''}); render or copy it again"
