@@ -14,7 +14,8 @@ def test_presets_carry_the_documented_defaults():
     toon, debug, sketch, pen = (toon_core.PRESETS[n] for n in ("toon", "debug", "sketch", "pen"))
     assert (toon.layers, toon.normal_threshold, toon.inner_line_darkness, toon.debug) == (5, 0.8, 0.3, False)
     assert debug.debug and debug.layers == 5
-    assert (sketch.layers, sketch.threshold, sketch.outer_lines, sketch.inner_lines) == (20, 0.15, False, False)
+    assert (sketch.layers, sketch.threshold, sketch.outer_lines, sketch.inner_lines) == (8, 0.1, True, True)
+    assert (toon.band_source, toon.light_smoothing, sketch.band_source) == ("light", 7, "light")
     assert (pen.layers, pen.white_threshold, pen.break_threshold, pen.curve) == (50, 0.8, 0.5, "square")
     assert all(p.line_width == 1 and not p.transparent for p in toon_core.PRESETS.values())
 
@@ -66,4 +67,4 @@ def test_sketch_has_every_toon_parameter_plus_its_threshold():
     toon_names = {s.name for s in parameter_specs(ToonParams)}
     sketch_names = {s.name for s in parameter_specs(SketchParams)}
     assert sketch_names - toon_names == {"threshold"} and toon_names <= sketch_names
-    assert math.isclose(SketchParams().threshold, 0.15)
+    assert math.isclose(SketchParams().threshold, 0.1)

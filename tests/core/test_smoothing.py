@@ -102,6 +102,9 @@ def scene():
     return clean, noisy
 
 
+DEFAULT = toon_core.PRESETS["toon"].light_smoothing
+
+
 def light_bands(passes, radius, layers=5):
     return band_index_of_luminance(shade(passes, "scene", light_smoothing=radius).light_level, layers)
 
@@ -116,7 +119,7 @@ def test_noisy_bands_agree_with_the_noise_free_bands(scene):
     edges[1:] |= ids[1:] != ids[:-1]
     near_edges = near(edges, 3) & fg
     for passes in noisy:
-        bands = light_bands(passes, 4)
+        bands = light_bands(passes, DEFAULT)
         assert np.mean(bands[fg] == truth[fg]) >= 0.98
         assert np.mean(bands[near_edges] == truth[near_edges]) >= 0.95
         unsmoothed = light_bands(passes, 0)
@@ -127,7 +130,7 @@ def test_small_band_islands_are_rare(scene):
     clean, noisy = scene
     fg = clean.foreground
     for passes in noisy:
-        islands = small_islands(light_bands(passes, 4), fg) / fg.sum() * 1e4
+        islands = small_islands(light_bands(passes, DEFAULT), fg) / fg.sum() * 1e4
         before = small_islands(light_bands(passes, 0), fg) / fg.sum() * 1e4
         # measured: about 8 per 10,000 foreground pixels (from about 150 unsmoothed); the
         # issue's target is 1: the rest sit along band edges crossing slow gradients

@@ -106,7 +106,7 @@ class StyleParams:
         False, "Draw outer lines where the material changes between neighbouring pixels (material_id pass)."
     )
     light_smoothing: int = _param(
-        4,
+        7,
         "Smooth the diffuse light passes over this radius in pixels before shading, "
         "to hide path-tracing noise; the smoothing stops at silhouettes, depth jumps, "
         "creases, object boundaries and sharp shadow edges (scene shading only; 0 turns it off).",
@@ -173,12 +173,13 @@ class SketchParams(ToonParams):
 
     style: ClassVar[str] = "sketch"
 
-    layers: int = _param(20, "Number of toon bands the sketch traces.", minimum=1, maximum=256)
-    outer_lines: bool = _param(False, "Also trace the toon's outer lines.")
-    inner_lines: bool = _param(False, "Also trace the toon's inner lines.")
+    layers: int = _param(8, "Number of toon bands the sketch traces.", minimum=1, maximum=256)
+    outer_lines: bool = _param(True, "Trace the toon's outer lines too.")
+    inner_lines: bool = _param(True, "Trace the toon's inner lines too.")
     threshold: float = _param(
-        0.15,
-        "Ink where the RGB distance to a 4-neighbour exceeds this.",
+        0.1,
+        "Ink where the RGB distance to a 4-neighbour exceeds this (0.1 picks up every "
+        "band step of 8 bands on the sample scenes: their smallest steps are about 0.11).",
         minimum=0.0,
         maximum=2.0,
     )
