@@ -126,8 +126,14 @@ def _describe(path: str, args: argparse.Namespace, pass_map) -> bool:
     print("  passes:")
     for role in ROLES_SHOWN:
         print(f"    {role:13s}{', '.join(roles[role]) if role in roles else '(missing)'}")
-    camera = "worldToCamera" in contents.header
-    print(f"  camera known: {'yes (worldToCamera)' if camera else 'no'}")
+    matrix = contents.header.get("worldToCamera")
+    if matrix is None:
+        camera = "no"
+    elif getattr(matrix, "shape", None) == (4, 4):
+        camera = "yes (worldToCamera)"
+    else:
+        camera = f"no (its worldToCamera is a {type(matrix).__name__}, not a 4x4 matrix)"
+    print(f"  camera known: {camera}")
     try:
         passes = read_passes(path, layer=args.layer, pass_map=pass_map, normal_space=args.normal_space,
                              max_pixels=args.max_pixels)
