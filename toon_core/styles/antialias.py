@@ -39,7 +39,8 @@ def reach(width: float) -> int:
     return max(int(np.ceil(width / 2 + 0.5)) - 1, 0)
 
 
-def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre: str = "edge") -> np.ndarray:
+def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre: str = "edge",
+                  smooth: bool = True) -> np.ndarray:
     """(H, W) float32 distance in pixels from each pixel centre to the line; inf beyond ``within``.
 
     Parameters
@@ -51,6 +52,9 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
     centre : "edge", "midpoint" or "marks" (see ``_TOWARD_MARK``), or a distance
         in pixels from the midpoint towards the marked pixel (the midpoint
         when both pixels of a pair are marked).
+    smooth : straighten the staircase of whole-pixel crossings first (see
+        :func:`_smoothed_offsets`); the result then depends on crossings up to
+        ``SMOOTHING_REACH`` pixels away.
     """
     height, width = shape
     distance = np.full(shape, np.inf, np.float32)
@@ -73,48 +77,150 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
     ci, cj = np.nonzero(any_side)
     if ci.size == 0:
         return distance
-    n = ci.size
-    present = np.stack([s[ci, cj] for s in sides], axis=1)  # (n, 4)
-    points = np.empty((n, 4, 2), np.float32)  # (row, col) relative to the cell's first corner
+    present = [side[ci, cj] for side in sides]
+    if smooth:
+        offset = _smoothed_offsets(crossing, offset, ci, cj, present)
     half = np.float32(0.5)
 
     def shift(axis, rows, cols):
         if offset[axis] is None:
-            return half
+            return np.full(rows.shape, half, np.float32)
         return half + offset[axis][rows, cols]
 
-    points[:, 0, 0], points[:, 0, 1] = 0, shift(1, ci, cj)
-    points[:, 1, 0], points[:, 1, 1] = 1, shift(1, ci + 1, cj)
-    points[:, 2, 0], points[:, 2, 1] = shift(0, ci, cj), 0
-    points[:, 3, 0], points[:, 3, 1] = shift(0, ci, cj + 1), 1
-    count = present.sum(axis=1)
-    start = points.copy()
-    end = np.full((n, 4, 2), half, np.float32)  # the cell's centre
-    valid = present.copy()
-    two = np.flatnonzero(count == 2)
-    if two.size:
-        order = np.argsort(~present[two], axis=1, kind="stable")
-        start[two, 0] = points[two, order[:, 0]]
-        end[two, 0] = points[two, order[:, 1]]
-        valid[two] = False
-        valid[two, 0] = True
+    # the crossing points of each cell's sides, (row, col) relative to its first corner
+    zero, one = np.zeros(ci.shape, np.float32), np.ones(ci.shape, np.float32)
+    points = (
+        (zero, shift(1, ci, cj)),  # top
+        (one, shift(1, ci + 1, cj)),  # bottom
+        (shift(0, ci, cj), zero),  # left
+        (shift(0, ci, cj + 1), one),  # right
+    )
+    count = present[0].astype(np.int8) + present[1] + present[2] + present[3]
+    segments = []  # (cells, start_y, start_x, end_y, end_x)
+    two = count == 2
+    if two.any():  # one segment between the two points
+        first_y, first_x = np.empty((2, int(two.sum())), np.float32)
+        second_y, second_x = np.empty((2, first_y.size), np.float32)
+        seen = np.zeros(first_y.size, bool)
+        for side in range(4):
+            here = present[side][two]
+            take_first = here & ~seen
+            take_second = here & seen
+            py, px = points[side][0][two], points[side][1][two]
+            first_y[take_first], first_x[take_first] = py[take_first], px[take_first]
+            second_y[take_second], second_x[take_second] = py[take_second], px[take_second]
+            seen |= here
+        segments.append((np.flatnonzero(two), first_y, first_x, second_y, second_x))
+    for side in range(4):  # one, three or four points: a segment from each to the cell's centre
+        cells = np.flatnonzero(present[side] & ~two)
+        if cells.size:
+            centre_yx = np.full(cells.size, half, np.float32)
+            segments.append((cells, points[side][0][cells], points[side][1][cells], centre_yx, centre_yx))
     r = max(int(np.ceil(within)) - 1, 0)  # probes farther from the cell are >= within away
-    steps = np.arange(-r, r + 2)
-    dy, dx = (a.reshape(-1) for a in np.meshgrid(steps, steps, indexing="ij"))
-    probe = np.stack([dy, dx], axis=1).astype(np.float32)  # (m, 2) pixel centres relative to the cell
-    # distance from every probe to every segment: (n, m, 4)
-    seg = end - start  # (n, 4, 2)
-    length2 = np.maximum((seg * seg).sum(-1), np.float32(1e-12))  # (n, 4)
-    rel = probe[None, :, None, :] - start[:, None, :, :]  # (n, m, 4, 2)
-    t = np.clip((rel * seg[:, None]).sum(-1) / length2[:, None], 0, 1)  # (n, m, 4)
-    nearest = rel - t[..., None] * seg[:, None]
-    d = np.sqrt((nearest * nearest).sum(-1))
-    d = np.where(valid[:, None, :], d, np.inf).min(axis=-1)  # (n, m)
-    rows = ci[:, None] + dy[None, :]
-    cols = cj[:, None] + dx[None, :]
-    keep = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width) & (d < within)
-    np.minimum.at(distance.reshape(-1), rows[keep] * width + cols[keep], d[keep].astype(np.float32))
+    flat = distance.reshape(-1)
+    limit = np.float32(within) ** 2
+    for dy in range(-r, r + 2):
+        for dx in range(-r, r + 2):
+            nearest = np.full(ci.size, np.inf, np.float32)
+            for cells, sy, sx, ey, ex in segments:
+                vy, vx = ey - sy, ex - sx
+                ry, rx = np.float32(dy) - sy, np.float32(dx) - sx
+                length2 = np.maximum(vy * vy + vx * vx, np.float32(1e-12))
+                t = np.clip((ry * vy + rx * vx) / length2, np.float32(0), np.float32(1))
+                ry -= t * vy
+                rx -= t * vx
+                d2 = ry * ry + rx * rx
+                nearest[cells] = np.minimum(nearest[cells], d2)  # cells are unique within a group
+            rows, cols = ci + dy, cj + dx
+            keep = (nearest < limit) & (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+            index = rows[keep] * width + cols[keep]  # unique: one pixel per cell at this offset
+            flat[index] = np.minimum(flat[index], np.sqrt(nearest[keep]))
     return distance
+
+
+SMOOTHING_ROUNDS = 4
+"""Rounds of Taubin smoothing (a shrinking step, then an inflating one) of the crossing points."""
+
+SMOOTHING_REACH = 2 * SMOOTHING_ROUNDS
+"""How far (in pixels) the smoothing of a line's points looks along it."""
+
+_LAMBDA, _MU = np.float32(0.5), np.float32(-0.53)
+
+
+def _smoothed_offsets(crossing: dict, offset: dict, ci, cj, present) -> dict:
+    """Crossing points moved along their pairs towards the line through their neighbours.
+
+    Whole-pixel data puts a line's crossings on a staircase: along a shallow
+    slope, runs of points at one height and a jump of a pixel between runs.
+    Each point where the line simply passes (its two cells join it to one
+    neighbour each) moves, along the segment between its pair's two pixel
+    centres, towards where the chord between its neighbours crosses that
+    segment; Taubin's alternating steps (lambda, mu) keep curves from
+    shrinking.  Ends and junctions stay.  Returns offset images like ``offset``
+    (distance from each pair's midpoint, in pixels, positive towards the
+    pair's second pixel).
+    """
+    rows0, width0 = crossing[0].shape
+    rows1, width1 = crossing[1].shape
+    n0 = rows0 * width0
+    keys = np.concatenate([np.flatnonzero(crossing[0]), n0 + np.flatnonzero(crossing[1])])
+    count = present[0].astype(np.int8) + present[1] + present[2] + present[3]
+    side_keys = (  # the key of each cell side's pair: top, bottom (axis 1), left, right (axis 0)
+        n0 + ci * width1 + cj, n0 + (ci + 1) * width1 + cj, ci * width0 + cj, ci * width0 + cj + 1)
+    vertex = [np.searchsorted(keys, k) for k in side_keys]  # valid where present
+    fixed = np.zeros(keys.size, bool)
+    two = count == 2
+    for side in range(4):
+        fixed[vertex[side][present[side] & ~two]] = True  # ends and junctions
+    first = np.full(int(two.sum()), -1, np.int64)
+    second = first.copy()
+    for side in range(4):
+        here = present[side][two]
+        v = vertex[side][two]
+        unset = here & (first < 0)
+        first[unset] = v[unset]
+        second[here & ~unset] = v[here & ~unset]
+    ends = np.concatenate([first, second])
+    others = np.concatenate([second, first])
+    order = np.argsort(ends, kind="stable")
+    ends, others = ends[order], others[order]
+    degree = np.bincount(ends, minlength=keys.size)
+    movable = np.flatnonzero((degree == 2) & ~fixed)
+    start = np.searchsorted(ends, movable)
+    left, right = others[start], others[start + 1]
+    is_down = keys < n0  # axis-0 pairs: the point moves in y
+    flat0, flat1 = keys, keys - n0
+    # twice each pair's midpoint, in whole numbers, so that differences are exact wherever the strip is
+    y2 = np.where(is_down, (flat0 // width0) * 2 + 1, (flat1 // max(width1, 1)) * 2)
+    x2 = np.where(is_down, (flat0 % width0) * 2, (flat1 % max(width1, 1)) * 2 + 1)
+    t = np.zeros(keys.size, np.float32)
+    for axis, mask in ((0, is_down), (1, ~is_down)):
+        if offset[axis] is not None:
+            t[mask] = offset[axis].reshape(-1)[(flat0 if axis == 0 else flat1)[mask]]
+    down_m = is_down[movable]
+    half = np.float32(0.5)
+
+    def relative(other):  # (free, fixed) coordinates of neighbours, relative to each movable point's midpoint
+        dy = (y2[other] - y2[movable]).astype(np.float32) * half + np.where(is_down[other], t[other], 0)
+        dx = (x2[other] - x2[movable]).astype(np.float32) * half + np.where(is_down[other], 0, t[other])
+        return np.where(down_m, dy, dx), np.where(down_m, dx, dy)
+
+    for _ in range(SMOOTHING_ROUNDS):
+        for step in (_LAMBDA, _MU):
+            lu, lf = relative(left)
+            ru, rf = relative(right)
+            span = rf - lf
+            steep = np.abs(span) > 0.25
+            fraction = np.divide(-lf, span, out=np.full(span.shape, half), where=steep)
+            target = lu + np.clip(fraction, 0, 1) * (ru - lu)  # where the chord crosses the point's pair
+            moved = t[movable]
+            t[movable] = np.clip(moved + step * (target - moved), -half, half)
+    smoothed = {}
+    for axis, mask in ((0, is_down), (1, ~is_down)):
+        image = np.zeros(crossing[axis].shape, np.float32)
+        image.reshape(-1)[(flat0 if axis == 0 else flat1)[mask]] = t[mask]
+        smoothed[axis] = image
+    return smoothed
 
 
 def coverage_of_distance(distance: np.ndarray, width: float) -> np.ndarray:

@@ -55,21 +55,27 @@ def lines_over_colour(
         return rgb
     a = fill.astype(np.float32, copy=False)
     _extend_colour(rgb, a)
-    kept = np.float32(1) - outer if outer.dtype != bool else (~outer).astype(np.float32)
-    k = a * kept  # the foreground's share after the outer lines
-    darken = None
-    if not debug and inner.any():
-        darken = np.float32(1) - inner.astype(np.float32, copy=False) * np.float32(1 - inner_darkness)
+    o = outer.astype(np.float32, copy=False)
+    lines = outer > 0
+    empty = (a <= 0) & ~lines  # plain background: white
     for c in range(3):
-        channel = rgb[..., c]
-        if darken is not None:
-            channel *= darken
-        channel *= k  # C
-        channel += kept  # C + (1 - o) - k = C + 1 - A
-        channel -= k
-        if debug:
-            np.copyto(channel, GREEN[c], where=inner.astype(bool) & (fill >= 0.5))
-            np.copyto(channel, RED[c], where=outer.astype(bool))
+        np.copyto(rgb[..., c], WHITE, where=empty)
+    darkened = not debug and bool(inner.any())
+    if darkened:
+        lines |= inner > 0
+    ys, xs = np.nonzero(((a > 0) & (a < 1)) | lines)  # where anything is partly covered
+    colour = rgb[ys, xs]  # (n, 3)
+    if darkened:
+        colour *= (np.float32(1) - inner[ys, xs].astype(np.float32) * np.float32(1 - inner_darkness))[:, None]
+    kept = np.float32(1) - o[ys, xs]
+    share = a[ys, xs] * kept  # the foreground's share after the outer lines
+    colour *= share[:, None]  # premultiplied C
+    colour += (kept - share)[:, None]  # C + 1 - A: over white
+    rgb[ys, xs] = colour
+    if debug:
+        for c in range(3):
+            np.copyto(rgb[..., c], GREEN[c], where=inner.astype(bool) & (fill >= 0.5))
+            np.copyto(rgb[..., c], RED[c], where=outer.astype(bool))
     return rgb
 
 

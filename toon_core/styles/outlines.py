@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from . import neighbours as nb
-from .hysteresis import grow_within
+from .hysteresis import connected_to_seeds
 
 
 def outer_lines(
@@ -100,14 +100,6 @@ def _unexplained_step(step: np.ndarray, valid: np.ndarray, axis: int) -> np.ndar
     return unexplained
 
 
-HYSTERESIS_REACH = 24
-"""How far (in pixels along the line) an inner line continues from where it started.
-
-Bounded so that the result depends only on a fixed neighbourhood (strips of
-rows give exactly the picture computed whole); far longer than the gaps of a
-crease that hovers around the threshold."""
-
-
 def weak_threshold(threshold: float, fraction: float) -> float:
     """The cosine of ``fraction`` times the angle whose cosine is ``threshold``."""
     angle = math.acos(min(max(threshold, -1.0), 1.0))
@@ -134,7 +126,6 @@ def inner_line_pairs(
     depth: np.ndarray | None = None,
     threshold: float = 0.8,
     continue_threshold: float | None = None,
-    reach: int = HYSTERESIS_REACH,
 ) -> dict:
     """Pairs crossing an inner line: where neighbouring unit normals turn.
 
@@ -147,8 +138,10 @@ def inner_line_pairs(
         it starts a line (0.8 is about 37 degrees).
     continue_threshold : cosine >= ``threshold``, optional (hysteresis, as in
         Canny): pairs whose dot falls below this continue a line where they are
-        8-connected (through their pixels) to a pair that started one, up to
-        ``reach`` pixels away.  None: no hysteresis.
+        8-connected (through the pixels of such pairs) to a pair that started
+        one, however far.  None: no hysteresis.  With hysteresis the result at a
+        pixel depends on the whole line through it: compute it on the whole
+        picture (stylize_many does), not on strips.
     """
     dots = {}
     for axis in nb.AXES:
@@ -164,7 +157,7 @@ def inner_line_pairs(
         weak = {axis: dots[axis] < np.float32(continue_threshold) for axis in nb.AXES}
         seeds = _both_pixels(foreground.shape, strong)
         allowed = _both_pixels(foreground.shape, weak)
-        reached = grow_within(seeds, allowed, reach=reach)
+        reached = connected_to_seeds(seeds, allowed)
         edges = {axis: weak[axis] & (nb.first(reached, axis) | nb.second(reached, axis)) for axis in nb.AXES}
     else:
         edges = strong

@@ -52,10 +52,24 @@ from .registry import register_style  # noqa: E402
 
 
 def draw(work, params: SketchParams, out: np.ndarray) -> None:
-    """The sketch style into the (h, w, 4) canvas ``out``: ink where the toon picture changes."""
-    # trace the toon picture with whole-pixel lines: its lines then give one line of ink each
-    traced = toon.paint(work, params.replace(antialias=False), planar(work.passes.shape))
-    ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
+    """The sketch style into the (h, w, 4) canvas ``out``: ink where the toon picture changes.
+
+    Anti-aliased, the toon's lines are not traced from the picture but inked
+    directly: a traced line is inked along both its edges, which makes one stroke
+    twice the line's width (what tracing draws when supersampled).
+    """
+    if not params.antialias:  # the original: trace the picture with its one-pixel lines
+        traced = toon.paint(work, params, planar(work.passes.shape))
+        ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
+    else:
+        plain = params.replace(antialias=False, outer_lines=False, inner_lines=False)
+        traced = toon.paint(work, plain, planar(work.passes.shape))
+        ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
+        stroke = 2 * params.line_width
+        if params.outer_lines:
+            ink = compose.union(ink, work.ink(work.outer_pairs(params), params, width=stroke))
+        if params.inner_lines:
+            ink = compose.union(ink, work.ink(work.inner_pairs(params), params, width=stroke))
     compose.ink_on_paper(out, ink, transparent=params.transparent)
 
 

@@ -57,10 +57,10 @@ from ..errors import ParameterError
 from ..passes import Passes
 from . import hatch, pen, sketch, toon  # noqa: F401  (style modules register themselves on import)
 from .intensity import Shading, resolve_shading, shade, warn_if_uncoloured
-from .antialias import foreground_coverage, line_coverage
+from .antialias import SMOOTHING_REACH, foreground_coverage, line_coverage
 from .compose import union
 from .neighbours import mark_pairs, widen
-from .outlines import HYSTERESIS_REACH, inner_line_pairs, outer_line_pairs, weak_threshold
+from .outlines import inner_line_pairs, outer_line_pairs, weak_threshold
 from .params import StyleParams, preset
 from .registry import style_entry
 
@@ -121,10 +121,14 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     alpha_coverage = passes.alpha is not None and bool(
         np.any((passes.alpha[rows, cols] > 0) & (passes.alpha[rows, cols] < 1)))
     halo = max(shared_rows(p) + entries[name].neighbourhood(p) for name, p in resolved.items())
+    whole = SharedWork(passes.crop(rows, cols))  # results that depend on whole lines
+    frame_inner = {_inner_key(p): whole.inner_pairs(p) for p in resolved.values() if p.inner_lines}
     for start in range(rows.start, rows.stop, STRIP_ROWS):
         stop = min(start + STRIP_ROWS, rows.stop)
         low, high = max(start - halo, rows.start), min(stop + halo, rows.stop)
         work = SharedWork(passes.crop(slice(low, high), cols), alpha_coverage=alpha_coverage)
+        for key, pairs in frame_inner.items():  # the strip's rows of the whole picture's inner lines
+            work.cached(key, lambda pairs=pairs: _crop_pairs(pairs, low - rows.start, high - rows.start))
         for name, params in resolved.items():
             strip = np.empty((high - low, cols.stop - cols.start, 4), np.float32)
             entries[name].draw(work, params, strip)
@@ -133,12 +137,29 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
 
 
 def shared_rows(params: StyleParams) -> int:
-    """How far (in rows) the shared work looks for a style: light smoothing, lines and their width,
-    and the inner lines' hysteresis."""
+    """How far (in rows) the shared work looks for a style: light smoothing, lines and their width.
+
+    (Inner lines with hysteresis depend on whole lines: stylize_many computes
+    them on the whole picture and hands each strip its rows.)"""
     rows = params.light_smoothing + 2 * params.line_width + 4
-    if params.inner_lines and params.inner_hysteresis < 1:
-        rows += HYSTERESIS_REACH + 1
+    if params.antialias:
+        rows += SMOOTHING_REACH + 1  # anti-aliased lines straighten their points along the line
     return rows
+
+
+def _inner_key(params: StyleParams) -> tuple:
+    weak = None
+    if params.inner_hysteresis < 1:
+        weak = weak_threshold(params.normal_threshold, params.inner_hysteresis)
+    return ("inner pairs", params.normal_threshold, weak)
+
+
+def _crop_pairs(pairs: dict, low: int, high: int) -> dict:
+    """The pairs of rows [low, high) out of pair images over more rows."""
+    return {
+        0: tuple(mark[low:high - 1] for mark in pairs[0]),
+        1: tuple(mark[low:high] for mark in pairs[1]),
+    }
 
 
 def _params(style: str | StyleParams, overrides: dict) -> StyleParams:
@@ -216,10 +237,8 @@ class SharedWork:
 
     def inner_pairs(self, params: StyleParams) -> dict:
         """Pairs crossing an inner line (creases, with hysteresis)."""
-        weak = None
-        if params.inner_hysteresis < 1:
-            weak = weak_threshold(params.normal_threshold, params.inner_hysteresis)
-        key = ("inner pairs", params.normal_threshold, weak)
+        key = _inner_key(params)
+        weak = key[2]
         return self._get(key, lambda: inner_line_pairs(
             self.passes.normal,
             self.passes.foreground,
@@ -271,11 +290,12 @@ class SharedWork:
         outside = np.minimum(alpha, np.float32(0.499))
         return np.where(foreground, inside, outside)
 
-    def ink(self, pairs: dict, params: StyleParams, *, centre: str = "edge") -> np.ndarray:
+    def ink(self, pairs: dict, params: StyleParams, *, centre: str = "edge", width: int | None = None) -> np.ndarray:
         """(h, w) coverage of lines given as marked pairs (``neighbours.mark_pairs``' input),
-        ``params.line_width`` wide, through the marked pixels (``centre="marks"``) or
-        between the pixels of each pair (``"edge"``)."""
-        return self._coverage(pairs, params.line_width, params.antialias, centre)
+        ``width`` (default ``params.line_width``) pixels wide, along the edge between the
+        pixels of each pair, on the marked side (``centre="edge"``, see
+        :mod:`toon_core.styles.antialias`) or through the marked pixels (``"marks"``)."""
+        return self._coverage(pairs, params.line_width if width is None else width, params.antialias, centre)
 
 
 _SharedWork = SharedWork  # the name older code used
