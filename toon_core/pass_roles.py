@@ -19,6 +19,12 @@ class PassRole:
     suffixes : the channel suffixes Blender writes, in order.
     where_to_enable : where a Blender user turns it on.
     required : every style needs it.
+    file_output_names : the pass's names where a compositor File Output node
+        writes them differently (multilayer EXR, no view layer prefix:
+        ``Depth.V``, ``Alpha.V``, ``Object Index.V`` / 4.x ``IndexOB.V``);
+        the other passes keep their render names there (``Normal.X``,
+        ``Diffuse Color.R``, 4.x ``DiffCol.R``).
+    file_output_suffixes : the channel suffixes of ``file_output_names``.
     """
 
     name: str
@@ -27,10 +33,13 @@ class PassRole:
     suffixes: tuple[str, ...]
     where_to_enable: str
     required: bool = False
+    file_output_names: tuple[str, ...] = ()
+    file_output_suffixes: tuple[str, ...] = ()
 
 
 PASS_ROLES: tuple[PassRole, ...] = (
-    PassRole("depth", 1, ("Depth",), ("Z",), "View Layer Properties ▸ Passes ▸ Data ▸ Z", required=True),
+    PassRole("depth", 1, ("Depth",), ("Z",), "View Layer Properties ▸ Passes ▸ Data ▸ Z", required=True,
+             file_output_names=("Depth",), file_output_suffixes=("V",)),
     PassRole("normal", 3, ("Normal",), ("X", "Y", "Z"), "View Layer Properties ▸ Passes ▸ Data ▸ Normal",
              required=True),
     PassRole("albedo", 3, ("Diffuse Color", "DiffCol"), ("R", "G", "B"),
@@ -39,9 +48,11 @@ PASS_ROLES: tuple[PassRole, ...] = (
              "View Layer Properties ▸ Passes ▸ Light ▸ Diffuse ▸ Direct"),
     PassRole("light_indirect", 3, ("Diffuse Indirect", "DiffInd"), ("R", "G", "B"),
              "View Layer Properties ▸ Passes ▸ Light ▸ Diffuse ▸ Indirect"),
-    PassRole("alpha", 1, ("Combined",), ("A",), "Render Properties ▸ Film ▸ Transparent"),
+    PassRole("alpha", 1, ("Combined",), ("A",), "Render Properties ▸ Film ▸ Transparent",
+             file_output_names=("Alpha",), file_output_suffixes=("V",)),
     PassRole("object_index", 1, ("Object Index", "IndexOB"), ("X",),
-             "View Layer Properties ▸ Passes ▸ Data ▸ Object Index (Cycles)"),
+             "View Layer Properties ▸ Passes ▸ Data ▸ Object Index (Cycles)",
+             file_output_names=("Object Index", "IndexOB"), file_output_suffixes=("V",)),
     PassRole("emission", 3, ("Emission", "Emit"), ("R", "G", "B"),
              "View Layer Properties ▸ Passes ▸ Light ▸ Emission"),
 )

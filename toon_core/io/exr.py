@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cryptomatte
 from .atomic import atomic_path
 from ..errors import PassError
 from ..pass_roles import LIGHT_PARTS, PASS_ROLES, PASSES_ROLES, REQUIRED_ROLES, WHERE_TO_ENABLE
@@ -27,6 +28,9 @@ from ..passes import Passes
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 
 _VECTOR_SUFFIXES = (("X", "Y", "Z"), ("R", "G", "B"))
+
+_ID_ROLES = {"object_id": "object", "material_id": "material"}
+"""Identity roles (one plane each): from Cryptomatte, a pass_map channel, or the object index."""
 
 
 DEFAULT_MAX_PIXELS = 2**30  # pixels x channels decoded at most by default: 1.07 G values, 4.3 GB as float32
@@ -255,7 +259,7 @@ def blender_layers(channel_names) -> dict[str, dict[str, str]]:
     Names are ``<layer>.<pass>.<channel>`` (the layer may itself contain dots);
     only known pass names count, in file order.
     """
-    known = {name for role in PASS_ROLES for name in role.blender_names}
+    known = {name for role in PASS_ROLES for name in (*role.blender_names, *role.file_output_names)}
     layers: dict[str, dict[str, str]] = {}
     for full in channel_names:
         pieces = full.rsplit(".", 2)
@@ -316,12 +320,22 @@ def read_passes(
         alpha=arrays.get("alpha"),
         object_index=arrays.get("object_index"),
         emission=arrays.get("emission"),
-        object_id=arrays.get("object_id"),
+        object_id=_object_id(arrays),
         material_id=arrays.get("material_id"),
         world_to_camera=matrix,
         normal_space=normal_space,
         source=str(path),
     )
+
+
+def _object_id(arrays: dict[str, np.ndarray]) -> np.ndarray | None:
+    """Object identity: Cryptomatte's (or a mapped channel), else the object index where pass indices are set."""
+    if "object_id" in arrays:
+        return arrays["object_id"]
+    index = arrays.get("object_index")
+    if index is not None and np.any(index != 0):
+        return np.asarray(index, dtype=np.float32)
+    return None
 
 
 def _camera_matrix(path, value) -> np.ndarray | None:
@@ -352,8 +366,11 @@ def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
 
     found: dict[str, list[str]] = {}
     for role in PASS_ROLES:
-        for pass_name in role.blender_names:
-            keys = [f"{pass_name}.{suffix}" for suffix in role.suffixes]
+        # Render names first, then a compositor File Output node's (Depth.V, Alpha.V).
+        spellings = [(name, role.suffixes) for name in role.blender_names]
+        spellings += [(name, role.file_output_suffixes) for name in role.file_output_names]
+        for pass_name, suffixes in spellings:
+            keys = [f"{pass_name}.{suffix}" for suffix in suffixes]
             if all(key in blender for key in keys):
                 found[role.name] = [blender[key] for key in keys]
                 break
@@ -361,10 +378,17 @@ def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
     if light[0] or light[1]:
         found["light"] = light[0] + light[1]
 
+    for role, kind in _ID_ROLES.items():  # Cryptomatte: [id, coverage] of each rank
+        ranks = cryptomatte.find_rank_channels(names, contents.header, kind, layer=layer_name)
+        if ranks:
+            found[role] = [name for rank in ranks for name in rank]
+
+    roles = {**PASSES_ROLES, **dict.fromkeys(_ID_ROLES, 1)}
     for role, name in (pass_map or {}).items():
-        if role not in PASSES_ROLES:
-            raise PassError(f"pass map: unknown role {role!r}; roles are {', '.join(PASSES_ROLES)}")
-        found[role] = _mapped_channels(path, role, name, names)
+        if role not in roles:
+            raise PassError(f"pass map: unknown role {role!r}; roles are {', '.join(roles)}")
+        ranks = cryptomatte.rank_channels(names, name) if role in _ID_ROLES else []
+        found[role] = [c for rank in ranks for c in rank] or _mapped_channels(path, role, name, names)
 
     return found, layer_name
 
@@ -376,6 +400,9 @@ def _role_arrays(contents: ExrContents, found: dict[str, list[str]]) -> dict[str
         stack = [contents.channels[name] for name in channel_names]
         if role == "light" and len(stack) == 6:
             arrays[role] = np.moveaxis(np.stack(stack[:3], axis=0) + np.stack(stack[3:], axis=0), 0, -1)
+        elif role in _ID_ROLES:  # one channel, or Cryptomatte ranks
+            arrays[role] = (cryptomatte.top_ids(stack[0::2], stack[1::2]) if len(stack) > 1
+                            else np.asarray(stack[0], dtype=np.float32))
         elif len(stack) == 1:
             arrays[role] = stack[0]
         else:  # channel by channel in memory, indexed as (H, W, 3)
@@ -384,7 +411,7 @@ def _role_arrays(contents: ExrContents, found: dict[str, list[str]]) -> dict[str
 
 
 def _mapped_channels(path: str, role: str, name: str, names: list[str]) -> list[str]:
-    if PASSES_ROLES[role] == 1:
+    if PASSES_ROLES.get(role, 1) == 1:
         if name in names:
             return [name]
     else:
@@ -392,7 +419,7 @@ def _mapped_channels(path: str, role: str, name: str, names: list[str]) -> list[
             candidates = [f"{name}.{s}" for s in suffixes]
             if all(c in names for c in candidates):
                 return candidates
-    shape = "a channel" if PASSES_ROLES[role] == 1 else "a prefix of .X/.Y/.Z or .R/.G/.B channels"
+    shape = "a channel" if PASSES_ROLES.get(role, 1) == 1 else "a prefix of .X/.Y/.Z or .R/.G/.B channels"
     raise PassError(
         f"{path}: pass map {role}={name!r} matches nothing ({role} needs {shape}); "
         f"channels in the file: {', '.join(names)}"
