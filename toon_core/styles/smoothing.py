@@ -94,19 +94,21 @@ class _Guides:
         inverse = self.inverse
         jump = np.subtract(inverse[step:], inverse[:-step], out=cosine)
         np.abs(jump, out=jump)
-        # a discontinuity: a step larger than the steps just before and after (a plane has them equal)
-        broken = jump > DEPTH_STEP * np.maximum(inverse[:-step], inverse[step:])
+        # a discontinuity: a step in inverse depth larger than DEPTH_STEP of the inverse depth and
+        # than DEPTH_STEP_RATIO times the steps just before and after (a plane has them equal)
+        limit = np.maximum(inverse[:-step], inverse[step:])
+        limit *= DEPTH_STEP
         if jump.size > 2 * step:
             around = np.minimum(jump[:-2 * step], jump[2 * step:])
             around *= DEPTH_STEP_RATIO
-            broken[step:-step] &= jump[step:-step] > around
-        linked &= ~broken
+            np.maximum(limit[step:-step], around, out=limit[step:-step])
+        linked &= jump <= limit
         if guide is not None and jump.size > 2 * step:
             pairs = guide[:-step] + guide[step:]  # pairs[i]: pixels i and i + s
             before, after = pairs[:-2 * step], pairs[2 * step:]  # either side of the link i + s
-            edge = before > LIGHT_RATIO * after
-            edge |= after > LIGHT_RATIO * before
-            linked[step:-step] &= ~edge
+            low = np.minimum(before, after)
+            low *= LIGHT_RATIO
+            linked[step:-step] &= np.maximum(before, after) <= low
         if axis == 1:
             linked[self.width - 1::self.width] = False  # no link from a row's end to the next row
         return linked
@@ -201,10 +203,9 @@ def smooth_light(
     channels = [light] if light.ndim == 2 else [light[..., c] for c in range(light.shape[-1])]
     clean = []
     for channel in channels:
-        flat = np.where(fg, _flat(channel), np.float32(0))
-        np.fmax(flat, np.float32(0), out=flat)  # also NaN -> 0
-        flat[~np.isfinite(flat)] = 0
-        clean.append(flat)
+        flat = np.fmax(_flat(channel), np.float32(0))  # NaN -> 0
+        np.fmin(flat, np.float32(1e6), out=flat)  # inf -> a large finite light
+        clean.append(np.where(fg, flat, np.float32(0)))
     guides = _Guides(foreground, depth, normal, identity)
     guide = clean[0] if len(clean) == 1 else _flat(luminance(np.stack(clean, axis=-1)))
     # the rows' guide: the light summed over 3 pixels down each column, so that a

@@ -74,15 +74,15 @@ def band_colour(
     factor = np.take(levels, bands)  # the linear level each pixel's band stands for
     if scale == "intensity":
         lum = luminance(base) if base_luminance is None else base_luminance
-        np.divide(factor, lum, out=factor, where=lum > 0)
-        factor[lum <= 0] = 0
+        factor = np.where(lum > 0, factor, np.float32(0))
+        factor /= np.fmax(lum, np.float32(1e-30))
     elif scale != "light":
         raise ValueError(f"scale must be 'light' or 'intensity', got {scale!r}")
-    brightest = np.fmax(np.fmax(base[..., 0], base[..., 1]), base[..., 2])
+    brightest = np.fmax(base[..., 0], base[..., 1])
+    np.fmax(brightest, base[..., 2], out=brightest)
     brightest *= factor
-    over = brightest > 1
-    if over.any():  # the top band of a saturated colour: the largest channel at 1, hue kept
-        np.divide(factor, brightest, out=factor, where=over)
+    # the top band of a saturated colour: the largest channel at 1, the hue kept
+    factor /= np.fmax(brightest, np.float32(1), out=brightest)
     channel, work, spare = (np.empty_like(factor) for _ in range(3))  # reused for every channel
     for c in range(3):
         np.multiply(base[..., c], factor, out=channel)
