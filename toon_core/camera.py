@@ -153,6 +153,28 @@ def crop_world_to_ndc(world_to_ndc, shape: tuple[int, int], rows: slice, cols: s
     return np.ascontiguousarray(_matrix(world_to_ndc, "world_to_ndc") @ s, dtype=np.float32)
 
 
+def separable(world_to_camera, world_to_ndc) -> bool:
+    """True for a camera without skew whose w does not depend on x and y (every usual camera).
+
+    Then :func:`unprojection_coefficients` are per column (x) and per row (y).
+    """
+    q = camera_to_ndc(world_to_camera, world_to_ndc)
+    scale = max(abs(q[0, 0]), abs(q[1, 1]), 1e-30)
+    return max(abs(q[0, 3]), abs(q[1, 3]), abs(q[1, 0]), abs(q[0, 1])) <= 1e-12 * scale
+
+
+def unprojection_steps(world_to_camera, world_to_ndc, frame_shape: tuple[int, int]) -> tuple[float, float, float, float]:
+    """For a :func:`separable` camera: how ``(ax, bx)`` change per column and ``(ay, by)`` per row.
+
+    Exact constants of the frame (the coefficients are linear in the pixel
+    position), so every crop of it uses the same numbers.
+    """
+    height, width = frame_shape
+    q = camera_to_ndc(world_to_camera, world_to_ndc)
+    return (q[2, 3] / (q[0, 0] * width), q[3, 3] / (q[0, 0] * width),
+            q[2, 3] / (q[1, 1] * height), q[3, 3] / (q[1, 1] * height))
+
+
 def unprojection_coefficients(shape: tuple[int, int], world_to_camera, world_to_ndc, *,
                               origin: tuple[int, int] = (0, 0), frame_shape: tuple[int, int] | None = None):
     """Per-pixel ``(ax, bx, ay, by)`` with camera-space x = depth * ax + bx and y = depth * ay + by.
@@ -179,7 +201,7 @@ def unprojection_coefficients(shape: tuple[int, int], world_to_camera, world_to_
     alpha1, beta1 = u * q[2, 3] - q[2, 0], u * q[3, 3] - q[3, 0]
     alpha2, beta2 = v * q[2, 3] - q[2, 1], v * q[3, 3] - q[3, 1]
     scale = max(abs(q[0, 0]), abs(q[1, 1]), 1e-30)
-    if max(abs(q[0, 3]), abs(q[1, 3]), abs(q[1, 0]), abs(q[0, 1])) <= 1e-12 * scale:
+    if separable(world_to_camera, world_to_ndc):
         # No skew, w independent of x and y: the equations separate.
         coefficients = (alpha1 / a11, beta1 / a11, alpha2 / a22, beta2 / a22)
     else:

@@ -51,11 +51,11 @@ from .. import camera as cam
 MAX_INK = 0.8
 """Ink coverage the tone asks for at intensity 0 (paper shows between the strokes)."""
 
-SECOND_SHARE = 0.7
-"""Below the first cross level, the share of added density that goes to direction 2."""
+FIRST_SLOPES = (0.3, 0.15)
+"""How fast direction 1 still widens per unit of darkness between the cross levels, and below the second."""
 
-THIRD_SHARES = (0.2, 0.3, 0.5)
-"""Below the second cross level, the shares of added density of directions 1, 2 and 3."""
+SECOND_SLOPE = 0.25
+"""How fast direction 2 still widens per unit of darkness below the second cross level."""
 
 FADE_START = 0.5
 """Fraction of a level's depth octave after which its in-between lines start to fade."""
@@ -81,10 +81,6 @@ def tone_darkness(intensity: np.ndarray, *, white_threshold: float = 0.8) -> np.
     return np.where(darkness < np.float32(1 / 512), np.float32(0), darkness)
 
 
-def _density(coverage: float) -> float:
-    return -math.log(max(1.0 - coverage, 1e-6))
-
-
 def direction_coverages(
     darkness: np.ndarray,
     *,
@@ -94,29 +90,36 @@ def direction_coverages(
 ) -> list[np.ndarray | None]:
     """Coverage of each stroke direction so that together they cover ``darkness``.
 
-    Returns three (h, w) arrays (None for a direction no pixel needs): the union
-    ``1 - prod(1 - c_i)`` equals ``darkness``; each c_i falls as the tone brightens;
-    direction 2 is 0 at and above ``cross_level_1``, direction 3 at and above
-    ``cross_level_2`` (both display intensities).
+    Returns three arrays like ``darkness`` (None for a direction no pixel needs):
+    the union ``1 - prod(1 - c_i)`` equals ``darkness``; each c_i falls as the tone
+    brightens; direction 2 is 0 at and above ``cross_level_1``, direction 3 at and
+    above ``cross_level_2`` (display intensities).  Direction 1 takes all the
+    darkness down to the first cross level and then grows more slowly
+    (``FIRST_SLOPES``), direction 2 takes what is left until the second cross
+    level and then grows at ``SECOND_SLOPE``, direction 3 takes the rest.
     """
-    level_1 = _density(float(tone_darkness(np.float32(cross_level_1), white_threshold=white_threshold)))
-    level_2 = _density(float(tone_darkness(np.float32(cross_level_2), white_threshold=white_threshold)))
-    level_2 = max(level_2, level_1)
-    density = np.negative(np.log1p(-np.minimum(darkness, np.float32(1 - 1e-6))))
-    first = np.minimum(density, np.float32(level_1))
-    second = np.clip(density - np.float32(level_1), np.float32(0), np.float32(level_2 - level_1))
-    third = np.maximum(density - np.float32(level_2), np.float32(0))
-    shares = [
-        first + np.float32(1 - SECOND_SHARE) * second + np.float32(THIRD_SHARES[0]) * third,
-        np.float32(SECOND_SHARE) * second + np.float32(THIRD_SHARES[1]) * third,
-        np.float32(THIRD_SHARES[2]) * third,
-    ]
-    coverages: list[np.ndarray | None] = []
-    for share in shares:
-        if not share.any():
-            coverages.append(None)
-            continue
-        coverages.append(-np.expm1(-share))
+    d1 = float(tone_darkness(np.float32(cross_level_1), white_threshold=white_threshold))
+    d2 = max(float(tone_darkness(np.float32(cross_level_2), white_threshold=white_threshold)), d1)
+    darkness = np.asarray(darkness, np.float32)
+    first = np.minimum(darkness, np.float32(d1))
+    middle = np.clip(darkness - np.float32(d1), np.float32(0), np.float32(d2 - d1))
+    dark = np.maximum(darkness - np.float32(d2), np.float32(0))
+    first += middle * np.float32(FIRST_SLOPES[0])
+    first += dark * np.float32(FIRST_SLOPES[1])
+    coverages: list[np.ndarray | None] = [first, None, None]
+    if middle.any():
+        # up to the second level: direction 2 makes the union exact
+        reached = np.minimum(darkness, np.float32(d2))
+        first_there = np.minimum(first, np.float32(d1 + FIRST_SLOPES[0] * (d2 - d1)))
+        second = np.float32(1) - (np.float32(1) - reached) / (np.float32(1) - first_there)
+        np.maximum(second, np.float32(0), out=second)
+        second += dark * np.float32(SECOND_SLOPE)
+        coverages[1] = second
+        if dark.any():
+            third = np.float32(1) - (np.float32(1) - darkness) / ((np.float32(1) - first) * (np.float32(1) - second))
+            np.maximum(third, np.float32(0), out=third)
+            third[dark <= 0] = 0
+            coverages[2] = third
     return coverages
 
 
@@ -191,29 +194,39 @@ def screen_phase(shape: tuple[int, int], angle: float, spacing: float, *, origin
     return cols.astype(np.float32)[None, :] + rows.astype(np.float32)[:, None]
 
 
-def _signed_min_difference(values: np.ndarray, axis: int) -> np.ndarray:
-    """Per-pixel step to a neighbour along ``axis``: of the two one-sided steps, the smaller.
+def screen_phase_at(pixels: np.ndarray, width: int, angle: float, spacing: float, *, origin=(0, 0)) -> np.ndarray:
+    """:func:`screen_phase` at flat pixel indices of an image ``width`` pixels wide."""
+    rows, cols = np.divmod(pixels, width)
+    normal = math.radians(angle + 90.0)
+    phase = (cols + origin[1]) * (math.cos(normal) / spacing)
+    phase += (rows + origin[0]) * (-math.sin(normal) / spacing)
+    phase -= np.floor(phase)  # whole periods removed in float64
+    return phase.astype(np.float32)
+
+
+def _one_sided_steps(z: np.ndarray, out_cols: np.ndarray, out_rows: np.ndarray) -> None:
+    """Per-pixel depth step to a neighbour, along columns and rows: of the two one-sided steps, the smaller.
 
     Across a depth jump the other side is taken, so a surface never borrows its
-    neighbour's slope; same shape as ``values`` (one-sided at the borders).
+    neighbour's slope (one-sided at the borders).  Written into ``out_cols`` and ``out_rows``.
     """
-    v = np.moveaxis(values, axis, 0)
-    out = np.zeros_like(v)
-    if v.shape[0] < 2:
-        return np.moveaxis(out, 0, axis)
-    step = v[1:] - v[:-1]
-    out[0] = step[0]
-    out[-1] = step[-1]
-    forward, backward = step[1:], step[:-1]
-    out[1:-1] = np.where(np.abs(forward) < np.abs(backward), forward, backward)
-    return np.moveaxis(out, 0, axis)
-
-
-def _derivative(coefficient: np.ndarray, axis: int) -> np.ndarray | None:
-    """The change of a per-pixel coefficient from one pixel to the next along ``axis`` (None: constant)."""
-    if coefficient.shape[axis] == 1:
-        return None
-    return np.gradient(coefficient, axis=axis).astype(np.float32)
+    for out, step in ((out_cols, np.diff(z, axis=1)), (out_rows, np.diff(z, axis=0))):
+        n = z.shape[1] if out is out_cols else z.shape[0]
+        if n < 2:
+            out[...] = 0
+            continue
+        if out is out_cols:
+            first, last, inner = out[:, :1], out[:, -1:], out[:, 1:-1]
+            head, tail, forward, backward = step[:, :1], step[:, -1:], step[:, 1:], step[:, :-1]
+        else:
+            first, last, inner = out[:1], out[-1:], out[1:-1]
+            head, tail, forward, backward = step[:1], step[-1:], step[1:], step[:-1]
+        first[...] = head
+        last[...] = tail
+        size = np.abs(step)
+        smaller = (size[:, 1:] < size[:, :-1]) if out is out_cols else (size[1:] < size[:-1])
+        np.copyto(inner, backward)
+        np.copyto(inner, forward, where=smaller)
 
 
 class SurfaceFrame:
@@ -222,37 +235,68 @@ class SurfaceFrame:
     depth : (h, w) planar depth; world_to_camera, world_to_ndc : the image's matrices
     (or, for a crop, the frame's ``world_to_ndc`` with the crop's ``origin`` and the
     ``frame_shape``: then every crop computes the same bits).
-    Holds the camera-space x and y of every pixel (:func:`toon_core.camera.unproject_depth`)
-    and their change per pixel along rows and columns (depth steps taken on the
-    side where the surface continues).
+
+    Camera-space positions are ``x = z * ax + bx``, ``y = z * ay + by`` with
+    per-column and per-row coefficients (:func:`toon_core.camera.unprojection_coefficients`);
+    their change from pixel to pixel uses the depth step on the side where the
+    surface continues.  :meth:`at` gathers what the strokes need at chosen pixels.
     """
 
     def __init__(self, depth: np.ndarray, world_to_camera, world_to_ndc, *,
-                 origin: tuple[int, int] = (0, 0), frame_shape: tuple[int, int] | None = None):
-        z = np.where(np.isfinite(depth) & (depth < 1e9), depth, np.float32(0)).astype(np.float32)
-        ax, bx, ay, by = cam.unprojection_coefficients(depth.shape, world_to_camera, world_to_ndc,
-                                                       origin=origin, frame_shape=frame_shape)
+                 origin: tuple[int, int] = (0, 0), frame_shape: tuple[int, int] | None = None,
+                 foreground: np.ndarray | None = None):
+        if foreground is None:
+            foreground = np.isfinite(depth) & (depth < 1e9)
+        self.shape = depth.shape
+        coefficients = cam.unprojection_coefficients(depth.shape, world_to_camera, world_to_ndc,
+                                                     origin=origin, frame_shape=frame_shape)
         inverse = np.linalg.inv(np.asarray(world_to_camera, np.float64))
         self.rotation = inverse[:3, :3]  # camera -> world directions (row vectors)
         self.position = inverse[3, :3]  # the camera in the world
+        z = np.where(foreground, depth, np.float32(0)).astype(np.float32, copy=False)
         self.z = z
-        self.x = z * ax + bx
-        self.y = z * ay + by
-        steps = {1: _signed_min_difference(z, 1), 0: _signed_min_difference(z, 0)}
-        self.z_step = steps
-        self.x_step, self.y_step = {}, {}
-        for axis, step in steps.items():
-            for target, a, b in ((self.x_step, ax, bx), (self.y_step, ay, by)):
-                value = step * a
-                da, db = _derivative(a, axis), _derivative(b, axis)
-                if da is not None:
-                    value += z * da
-                if db is not None:
-                    value += db
-                target[axis] = value
+        self.z_cols = np.empty_like(z)
+        self.z_rows = np.empty_like(z)
+        _one_sided_steps(z, self.z_cols, self.z_rows)
+        ax, bx, ay, by = coefficients
+        if cam.separable(world_to_camera, world_to_ndc):
+            # x = z ax(column) + bx(column), y = z ay(row) + by(row), linear in the position
+            steps = cam.unprojection_steps(world_to_camera, world_to_ndc, frame_shape or depth.shape)
+            self.separable = True
+            self.columns = {"ax": _constant_or(ax[0]), "bx": _constant_or(bx[0])}
+            self.rows = {"ay": _constant_or(ay[:, 0]), "by": _constant_or(by[:, 0])}
+            self.steps = dict(zip(("ax", "bx", "ay", "by"), (np.float32(v) for v in steps)))
+        else:  # skewed: per-pixel coefficients and their finite differences
+            self.separable = False
+            self.full = {name: np.broadcast_to(c, depth.shape) for name, c in zip(("ax", "bx", "ay", "by"), coefficients)}
+            self.full_steps = {name: (np.gradient(c, axis=1).astype(np.float32), np.gradient(c, axis=0).astype(np.float32))
+                               for name, c in self.full.items()}
 
-    def phase(self, direction, region=(slice(None), slice(None))):
-        """(coordinate, offset, gradient) of strokes across a camera-space ``direction``, in ``region``.
+    def at(self, pixels: np.ndarray) -> dict:
+        """What :meth:`phase` needs at flat ``pixels`` (1-D int array), as 1-D float32 arrays or scalars."""
+        z = np.take(self.z, pixels)
+        base = {"z": z, "z_cols": np.take(self.z_cols, pixels), "z_rows": np.take(self.z_rows, pixels)}
+        rows, cols = np.divmod(pixels, self.shape[1])
+        if self.separable:
+            for name, table in (("ax", self.columns), ("bx", self.columns), ("ay", self.rows), ("by", self.rows)):
+                value = table[name]
+                base[name] = value if np.isscalar(value) else np.take(value, cols if name[1] == "x" else rows)
+            step = self.steps
+            base["x_cols"] = _affine(z, step["ax"], step["bx"])
+            base["x_rows"] = None
+            base["y_cols"] = None
+            base["y_rows"] = _affine(z, step["ay"], step["by"])
+        else:
+            for name in ("ax", "bx", "ay", "by"):
+                base[name] = np.ascontiguousarray(self.full[name]).reshape(-1)[pixels]
+            for axis_name in ("x", "y"):
+                (a_cols, a_rows), (b_cols, b_rows) = self.full_steps["a" + axis_name], self.full_steps["b" + axis_name]
+                base[axis_name + "_cols"] = z * a_cols.reshape(-1)[pixels] + b_cols.reshape(-1)[pixels]
+                base[axis_name + "_rows"] = z * a_rows.reshape(-1)[pixels] + b_rows.reshape(-1)[pixels]
+        return base
+
+    def phase(self, direction, base: dict):
+        """(coordinate, offset, gradient) of strokes across a camera-space ``direction``, at ``base`` (:meth:`at`).
 
         The stroke coordinate is the world position's component along the world
         direction the camera sees as ``direction`` (a 3-vector, +X right, +Y up,
@@ -266,24 +310,54 @@ class SurfaceFrame:
         # position_world . d = position_camera . (R d) + camera . d
         k = self.rotation @ world
         offset = float(self.position @ world)
-        terms = [(float(k[0]), self.x, self.x_step), (float(k[1]), self.y, self.y_step),
-                 (float(k[2]), self.z, self.z_step)]
-        terms = [t for t in terms if abs(t[0]) > 1e-7]
-        coordinate = _combine([(c, v[region]) for c, v, _ in terms])
-        gradient_cols = _combine([(c, s[1][region]) for c, _, s in terms])
-        gradient_rows = _combine([(c, s[0][region]) for c, _, s in terms])
-        gradient_cols *= gradient_cols
-        gradient_rows *= gradient_rows
-        gradient_cols += gradient_rows
-        return coordinate, offset, np.sqrt(gradient_cols, out=gradient_cols)
+        kx, ky, kz = (np.float32(v) if abs(v) > 1e-7 else None for v in k)
+        # coordinate = z * alpha + beta, alpha = kx ax + ky ay + kz, beta = kx bx + ky by
+        alpha = _weighted([(kx, base["ax"]), (ky, base["ay"])], constant=kz)
+        alpha = np.float32(0) if alpha is None else alpha
+        coordinate = base["z"] * alpha
+        beta = _weighted([(kx, base["bx"]), (ky, base["by"])])
+        if beta is not None:
+            coordinate += beta
+        gradient = None
+        for step, x_change, y_change in (("z_cols", "x_cols", "y_cols"), ("z_rows", "x_rows", "y_rows")):
+            g = base[step] * alpha
+            for weight, change in ((kx, base[x_change]), (ky, base[y_change])):
+                if weight is not None and change is not None:
+                    g += change * weight
+            g *= g
+            gradient = g if gradient is None else np.add(gradient, g, out=gradient)
+        return coordinate, offset, np.sqrt(gradient, out=gradient)
 
 
-def _combine(terms) -> np.ndarray:
-    """sum(c * array) over (c, array) pairs, into a new float32 array."""
-    (c, first), *rest = terms
-    out = first * np.float32(c)
-    for c, array in rest:
-        out += array * np.float32(c)
+def _constant_or(values: np.ndarray):
+    """A float32 scalar when every value is the same (exactly), else the 1-D array."""
+    values = np.ascontiguousarray(values, dtype=np.float32)
+    return np.float32(values[0]) if np.all(values == values[0]) else values
+
+
+def _affine(z: np.ndarray, a, b):
+    """z * a + b for scalars a and b (None when both are 0)."""
+    if a == 0 and b == 0:
+        return None
+    out = z * a
+    if b != 0:
+        out += b
+    return out
+
+
+def _weighted(terms, constant=None):
+    """sum(weight * value) over the terms whose weight and value exist (arrays or scalars), plus ``constant``.
+
+    None if nothing is left; a scalar if every value is a scalar.
+    """
+    out = None
+    for weight, value in terms:
+        if weight is None or value is None or (np.isscalar(value) and value == 0):
+            continue
+        term = value * weight
+        out = term if out is None else (out + term if np.isscalar(out) or np.isscalar(term) else np.add(out, term, out=out))
+    if constant is not None:
+        out = constant if out is None else out + constant
     return out
 
 
@@ -333,8 +407,8 @@ FACING_RANGE = (0.2, 0.45)
 """|n . view axis| below the first value uses the grazing strokes, above the second the facing ones."""
 
 
-def _anchored_ink(surface: SurfaceFrame, direction, coverage, spacing: float, region) -> np.ndarray:
-    coordinate, offset, gradient = surface.phase(direction, region)
+def _anchored_ink(surface: SurfaceFrame, direction, coverage, spacing: float, base: dict) -> np.ndarray:
+    coordinate, offset, gradient = surface.phase(direction, base)
     scale, period, odd_weight = level_of_detail(gradient, spacing)
     # The camera's own offset, reduced in float64 so far-away cameras keep their
     # precision; modulo a power of two (of scene units) at least twice any level's
@@ -344,13 +418,9 @@ def _anchored_ink(surface: SurfaceFrame, direction, coverage, spacing: float, re
     return stroke_ink(coordinate, period, coverage, odd_weight=odd_weight)
 
 
-def _box_of(mask: np.ndarray):
-    """(rows, cols) slices around the True pixels of ``mask``; None when there are none."""
-    rows = np.flatnonzero(mask.any(axis=1))
-    if rows.size == 0:
-        return None
-    cols = np.flatnonzero(mask.any(axis=0))
-    return slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
+def _sliced(base: dict, part) -> dict:
+    """``base`` at a slice or an index array of its pixels."""
+    return {k: (v if v is None or np.isscalar(v) else v[part]) for k, v in base.items()}
 
 
 def hatch_ink(
@@ -383,42 +453,59 @@ def hatch_ink(
         (see :func:`surface_directions`); None counts every surface as facing.
     origin : (row, column) of this image in the whole frame (screen space only).
     """
-    darkness = tone_darkness(intensity, white_threshold=white_threshold)
-    darkness[~drawable] = 0
+    height, width = intensity.shape
+    ink = np.zeros(height * width, np.float32)
+    cross_1 = min(cross_level_1, white_threshold)
+    cross_2 = min(cross_level_2, cross_1)
+    # The pixels that get ink, darkest tones first: directions 3 and 2 then draw
+    # on leading runs of them (no gathering per direction).
+    buckets = [
+        drawable & (intensity < np.float32(cross_2)),
+        drawable & (intensity >= np.float32(cross_2)) & (intensity < np.float32(cross_1)),
+        drawable & (intensity >= np.float32(cross_1)) & (intensity < np.float32(white_threshold)),
+    ]
+    found = [np.flatnonzero(b) for b in buckets]
+    pixels = np.concatenate(found)
+    if pixels.size == 0:
+        return ink.reshape(height, width)
+    leading = {0: pixels.size, 1: found[0].size + found[1].size, 2: found[0].size}  # direction -> run
+    darkness = tone_darkness(intensity.reshape(-1)[pixels], white_threshold=white_threshold)
     coverages = direction_coverages(darkness, white_threshold=white_threshold,
                                     cross_level_1=cross_level_1, cross_level_2=cross_level_2)
+    base = surface.at(pixels) if surface is not None else None
     grazing_weight = None
     if surface is not None and facing is not None:
         low, high = FACING_RANGE
-        grazing_weight = np.clip((np.float32(high) - facing) * np.float32(1 / (high - low)),
+        grazing_weight = np.clip((np.float32(high) - facing.reshape(-1)[pixels]) * np.float32(1 / (high - low)),
                                  np.float32(0), np.float32(1))
-        if not grazing_weight.any():
-            grazing_weight = None
-    paper = np.ones(intensity.shape, np.float32)
-    for (facing_normal, grazing_normal), angle_i, coverage in zip(
-            surface_directions(angle), direction_angles(angle), coverages):
-        region = None if coverage is None else _box_of(coverage > 0)
-        if region is None:
+    paper = np.ones(pixels.size, np.float32)
+    for number, ((facing_normal, grazing_normal), angle_i, coverage) in enumerate(zip(
+            surface_directions(angle), direction_angles(angle), coverages)):
+        run = slice(0, leading[number])
+        if coverage is None or run.stop == 0:
             continue
-        coverage = coverage[region]
+        coverage = coverage[run]
         if surface is None:
-            shape = coverage.shape
-            inks = [stroke_ink(screen_phase(shape, angle_i, spacing,
-                                            origin=(origin[0] + region[0].start, origin[1] + region[1].start)),
-                               np.float32(spacing), coverage)]
-        elif grazing_normal is None or grazing_weight is None:
-            inks = [_anchored_ink(surface, facing_normal, coverage, spacing, region)]
-        else:  # the coverage shared between the two kinds of strokes
-            weight = grazing_weight[region]
-            inks = [
-                _anchored_ink(surface, facing_normal, coverage * (np.float32(1) - weight), spacing, region),
-                _anchored_ink(surface, grazing_normal, coverage * weight, spacing, region),
-            ]
-        for ink in inks:
-            paper[region] *= np.float32(1) - ink
-    ink = np.subtract(np.float32(1), paper, out=paper)
-    ink[~drawable] = 0
-    return ink
+            ink_i = stroke_ink(screen_phase_at(pixels[run], width, angle_i, spacing, origin=origin),
+                               np.float32(spacing), coverage)
+            np.subtract(np.float32(1), ink_i, out=ink_i)
+            paper[run] *= ink_i
+            continue
+        weight = None if grazing_normal is None or grazing_weight is None else grazing_weight[run]
+        if weight is not None and not weight.any():
+            weight = None
+        facing_share = coverage if weight is None else coverage * (np.float32(1) - weight)
+        ink_i = _anchored_ink(surface, facing_normal, facing_share, spacing, _sliced(base, run))
+        np.subtract(np.float32(1), ink_i, out=ink_i)
+        paper[run] *= ink_i
+        if weight is not None:  # the grazing strokes take the rest, where there is some
+            chosen = np.flatnonzero(weight)
+            ink_i = _anchored_ink(surface, grazing_normal, coverage[chosen] * weight[chosen], spacing,
+                                  _sliced(base, chosen))
+            np.subtract(np.float32(1), ink_i, out=ink_i)
+            paper[chosen] *= ink_i
+    ink[pixels] = np.float32(1) - paper
+    return ink.reshape(height, width)
 
 
 # The hatch style's entry in the style table (see toon_core/styles/stylize.py).
@@ -448,9 +535,18 @@ def surface_frame(passes) -> tuple[SurfaceFrame, np.ndarray] | None:
     frame_shape, frame_ndc = passes.frame
     if passes.world_to_camera is None or frame_ndc is None:
         return None
-    facing = np.abs(passes.camera_normals()[..., 2])
+    if passes.normal_space == "camera":
+        facing = np.abs(passes.normal[..., 2])
+    else:  # |n . view axis| with world normals: the view axis is the camera's z column
+        axis = passes.world_to_camera[:3, 2].astype(np.float64)
+        axis /= max(np.linalg.norm(axis), 1e-30)
+        n = passes.normal
+        facing = n[..., 0] * np.float32(axis[0])
+        facing += n[..., 1] * np.float32(axis[1])
+        facing += n[..., 2] * np.float32(axis[2])
+        np.abs(facing, out=facing)
     frame = SurfaceFrame(passes.depth, passes.world_to_camera, frame_ndc,
-                         origin=passes.origin, frame_shape=frame_shape)
+                         origin=passes.origin, frame_shape=frame_shape, foreground=passes.foreground)
     return frame, facing
 
 
