@@ -301,8 +301,9 @@ def read_passes(
     max_pixels : largest decoded size accepted, in pixels x channels (None: no limit);
         checked from the header before any pixel is decoded.
 
-    The file's ``worldToCamera`` attribute, when present, becomes ``world_to_camera``
-    (a PassError if it is not a 4x4 matrix).  Every problem with the file is a
+    The file's ``worldToCamera`` and ``worldToNDC`` attributes, when present, become
+    ``world_to_camera`` and ``world_to_ndc`` (a PassError if one is not a 4x4 matrix).
+    Every problem with the file is a
     PassError naming it (see :func:`read_exr`).
     """
     contents = read_exr(path, max_pixels=max_pixels)
@@ -312,6 +313,7 @@ def read_passes(
     if missing:
         raise PassError(_missing_message(path, missing, contents, layer_name))
     matrix = _camera_matrix(path, contents.header.get("worldToCamera"))
+    ndc = _camera_matrix(path, contents.header.get("worldToNDC"), "worldToNDC")
     return Passes(
         depth=arrays["depth"],
         normal=arrays["normal"],
@@ -323,6 +325,7 @@ def read_passes(
         object_id=_object_id(arrays),
         material_id=arrays.get("material_id"),
         world_to_camera=matrix,
+        world_to_ndc=ndc,
         normal_space=normal_space,
         source=str(path),
     )
@@ -338,8 +341,8 @@ def _object_id(arrays: dict[str, np.ndarray]) -> np.ndarray | None:
     return None
 
 
-def _camera_matrix(path, value) -> np.ndarray | None:
-    """The ``worldToCamera`` attribute as a float32 4x4 matrix, or None; PassError if it is something else."""
+def _camera_matrix(path, value, name: str = "worldToCamera") -> np.ndarray | None:
+    """The ``worldToCamera`` (or ``name``) attribute as a float32 4x4 matrix, or None; PassError if it is something else."""
     if value is None:
         return None
     try:
@@ -349,7 +352,7 @@ def _camera_matrix(path, value) -> np.ndarray | None:
     if matrix is None or matrix.shape != (4, 4) or not np.isfinite(matrix).all():
         kind = "text" if isinstance(value, (str, bytes)) else f"{type(value).__name__}"
         raise PassError(
-            f"{path}: its worldToCamera attribute is {kind}, not a 4x4 matrix of numbers; "
+            f"{path}: its {name} attribute is {kind}, not a 4x4 matrix of numbers; "
             "write it as an m44f (toon_core.add_header_attributes) or remove it"
         )
     return matrix
@@ -486,6 +489,8 @@ def write_passes(
         h = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
         if passes.world_to_camera is not None:
             h["worldToCamera"] = np.asarray(passes.world_to_camera, dtype=np.float32)
+        if passes.world_to_ndc is not None:
+            h["worldToNDC"] = np.asarray(passes.world_to_ndc, dtype=np.float32)
         return h
 
     with atomic_path(path) as temporary:
