@@ -37,6 +37,7 @@ Blender 4.2 LTS and newer; the 4.x / 5.x differences are handled by
 from __future__ import annotations
 
 import contextlib
+import numbers
 import os
 from pathlib import Path
 from typing import Iterator
@@ -73,9 +74,19 @@ PASSES: tuple[tuple[str, str, frozenset[str] | None], ...] = (
     ("use_pass_diffuse_direct", "Diffuse Direct", None),
     ("use_pass_diffuse_indirect", "Diffuse Indirect", frozenset({"CYCLES"})),
     ("use_pass_object_index", "Object Index", frozenset({"CYCLES"})),
+    ("use_pass_emit", "Emission", None),
+    ("use_pass_cryptomatte_object", "Cryptomatte Object", None),
+    ("use_pass_cryptomatte_material", "Cryptomatte Material", None),
 )
 """What the styles use.  EEVEE has no Diffuse Indirect (its Diffuse Light is the
-Diffuse Direct pass) and no Object Index; it skips them silently."""
+Diffuse Direct pass) and no Object Index; it skips them silently.  Cryptomatte
+gives object and material identity with no setup (``toon_core.io.cryptomatte``)."""
+
+CRYPTOMATTE_LEVELS = 2
+"""Cryptomatte ranks rendered for the passes: the styles use the top rank only,
+and 2 ranks are one EXR layer per kind (Blender's default 6 are three)."""
+
+MAX_SUPERSAMPLE = 4
 
 FILM_TRANSPARENT = "Transparent Film"
 """Name :func:`enable_passes` reports for ``render.film_transparent`` (coverage in Combined's alpha)."""
@@ -244,22 +255,33 @@ def _saved_image_settings(scene) -> Iterator[None]:
 
 @contextlib.contextmanager
 def temporary_pass_settings(
-    scene, view_layer=None, *, samples: int | None = None, denoise: bool = False
+    scene,
+    view_layer=None,
+    *,
+    samples: int | None = None,
+    denoise: bool = False,
+    supersample: int = 1,
 ) -> Iterator[object]:
     """Set ``scene`` up to render the passes; put every setting back on exit.
 
     Inside: ``view_layer`` (default the active one) is the only view layer
-    rendered, with the passes of :data:`PASSES`; transparent film; 32-bit
-    multilayer OpenEXR output; no sequencer strips in place of the render
-    and no compositing; ``samples`` render samples if given (Cycles
-    ``samples``, EEVEE ``taa_render_samples``); Cycles denoising only if
-    ``denoise``.  On exit, also on an exception, the passes that were
-    off, the view layers' Use for Rendering, the film, the output format,
-    path, depth, codec and colour mode, the sequencer and compositor, the
-    samples and denoising are as the user had them.  Yields the view layer.
+    rendered, with the passes of :data:`PASSES` (Cryptomatte with
+    :data:`CRYPTOMATTE_LEVELS` ranks); transparent film; 32-bit multilayer
+    OpenEXR output; no sequencer strips in place of the render and no
+    compositing (the user's compositor never runs, so its File Output nodes
+    write nothing); ``samples`` render samples if given (Cycles ``samples``,
+    EEVEE ``taa_render_samples``); Cycles denoising only if ``denoise``.
+    ``supersample`` N > 1 multiplies the resolution by N and divides the
+    samples (given or the scene's) by N squared, at least 1, so the render
+    costs about the same.  On exit, also on an exception, the passes that
+    were off, the view layers' Use for Rendering, the film, the output
+    format, path, depth, codec and colour mode, the resolution, the
+    sequencer and compositor, the samples and denoising are as the user had
+    them.  Yields the view layer.
     """
     if samples is not None and samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
+    supersample = _checked_supersample(supersample)
     layer = _view_layer(scene, view_layer)
     render = scene.render
     saved = _Saved()
@@ -269,22 +291,41 @@ def temporary_pass_settings(
             saved.set(other, "use", other == layer)
         for attribute, _, _ in PASSES:
             saved.set(layer, attribute, True)
+        saved.set(layer, "pass_cryptomatte_depth", CRYPTOMATTE_LEVELS)
         saved.set(render, "film_transparent", True)
         saved.save(render, "filepath")
         saved.set(render, "use_sequencer", False)
         # The passes come straight from the render: no compositor time, and no
         # File Output nodes writing the user's files as a side effect.
         saved.set(render, "use_compositing", False)
+        if supersample > 1:
+            saved.set(render, "resolution_x", render.resolution_x * supersample)
+            saved.set(render, "resolution_y", render.resolution_y * supersample)
         if render.engine == "CYCLES":
             saved.set(scene.cycles, "use_denoising", bool(denoise))
-            if samples is not None:
-                saved.set(scene.cycles, "samples", int(samples))
-        elif samples is not None:
-            saved.set(scene.eevee, "taa_render_samples", int(samples))
+            if samples is not None or supersample > 1:
+                base = scene.cycles.samples if samples is None else samples
+                saved.set(scene.cycles, "samples", _supersampled_samples(base, supersample))
+        elif samples is not None or supersample > 1:
+            base = scene.eevee.taa_render_samples if samples is None else samples
+            saved.set(scene.eevee, "taa_render_samples", _supersampled_samples(base, supersample))
         with _saved_image_settings(scene):
             yield layer
     finally:
         saved.restore()
+
+
+def _checked_supersample(supersample) -> int:
+    if isinstance(supersample, bool) or not isinstance(supersample, numbers.Integral) or not (
+        1 <= supersample <= MAX_SUPERSAMPLE
+    ):
+        raise ValueError(f"supersample must be a whole number from 1 to {MAX_SUPERSAMPLE}, got {supersample!r}")
+    return int(supersample)
+
+
+def _supersampled_samples(samples: int, supersample: int) -> int:
+    """``samples`` divided by ``supersample`` squared (rounded, at least 1): N x N pixels share the work."""
+    return max(1, round(int(samples) / (supersample * supersample)))
 
 
 # --------------------------------------------------------------------------
@@ -334,6 +375,18 @@ def _resolution(render) -> tuple[int, int]:
 # Rendering and saving
 
 
+class PassesPath(type(Path())):
+    """The path :func:`render_frame_passes` wrote, with what the caller may report.
+
+    A :class:`pathlib.Path` (equal to the plain path) with two attributes:
+    ``denoise_seconds`` (float, the light denoising's wall time for this
+    frame, 0.0 when it was off) and ``supersample`` (int).
+    """
+
+    denoise_seconds: float = 0.0
+    supersample: int = 1
+
+
 def render_frame_passes(
     scene,
     path: str | os.PathLike,
@@ -342,7 +395,9 @@ def render_frame_passes(
     samples: int | None = None,
     view_layer=None,
     denoise: bool = False,
-) -> Path:
+    denoise_light: bool = True,
+    supersample: int = 1,
+) -> PassesPath:
     """Render one frame of ``scene`` and write its passes to the multilayer EXR ``path``.
 
     Parameters
@@ -354,13 +409,25 @@ def render_frame_passes(
         restored afterwards).
     samples : render samples, default the scene's.
     view_layer : view layer (or its name) to render, default the active one.
-    denoise : turn the render's denoiser on (off by default: the passes need none).
+    denoise : turn the render's denoiser on (it denoises Combined only; off
+        by default: the styles do not use Combined's colour).
+    denoise_light : denoise the Diffuse Direct and Indirect passes with
+        OpenImageDenoise (the compositor's Denoise node, guided by the Diffuse
+        Color and Normal passes) before they are written; see
+        :func:`denoise_light_passes`.  On by default.
+    supersample : N renders at N x the resolution with the samples divided by
+        N squared (1 to :data:`MAX_SUPERSAMPLE`); the caller stylizes at that
+        size and filters down (``toon_core.styles.resample``).
 
-    Returns the path written.  Raises :class:`RenderSetupError` when the scene
-    cannot render the passes (engine, camera); every setting is restored also
-    when the render fails.
+    Returns the path written, a :class:`PassesPath` whose ``denoise_seconds``
+    is the time the light denoising took for this frame (also in the file's
+    header as the string attribute ``toonDenoiseSeconds``) and whose
+    ``supersample`` is N (the attribute ``toonSupersample``).  Raises
+    :class:`RenderSetupError` when the scene cannot render the passes
+    (engine, camera); every setting is restored also when the render fails.
     """
     check_scene(scene)
+    supersample = _checked_supersample(supersample)
     layer = _view_layer(scene, view_layer)
     target = _absolute(path)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -368,36 +435,50 @@ def render_frame_passes(
     try:
         if frame is not None:
             scene.frame_set(int(frame))
-        with temporary_pass_settings(scene, layer, samples=samples, denoise=denoise):
+        with temporary_pass_settings(
+            scene, layer, samples=samples, denoise=denoise, supersample=supersample
+        ):
             result = bpy.ops.render.render(scene=scene.name, layer=layer.name)
             if "FINISHED" not in result:
                 raise RenderSetupError(
                     f"Rendering the scene {scene.name!r} was cancelled ({', '.join(sorted(result))})"
                 )
-            _save_render_result(scene, target)
+            seconds = _save_render_result(
+                scene, target, denoise_light=denoise_light, extra={"toonSupersample": str(supersample)}
+            )
     finally:
         if frame is not None:
             scene.frame_set(original_frame[0], subframe=original_frame[1])
-    return target
+    written = PassesPath(target)
+    written.denoise_seconds = seconds
+    written.supersample = supersample
+    return written
 
 
-def save_render_result_passes(scene, path: str | os.PathLike) -> Path:
+def save_render_result_passes(scene, path: str | os.PathLike, *, denoise_light: bool = False) -> PassesPath:
     """Write what was just rendered (the Render Result) as a multilayer EXR with camera matrices.
 
     For ``render_write`` / ``render_post`` handlers during an animation render,
     where the passes were enabled beforehand (e.g. inside
-    :func:`temporary_pass_settings`).  No new render; only the output format
-    is switched for the save, then restored.  Returns the path written.
+    :func:`temporary_pass_settings`).  No new render of the scene; only the
+    output format is switched for the save, then restored.  ``denoise_light``
+    denoises the diffuse light passes in the file (:func:`denoise_light_passes`).
+    Returns the path written (a :class:`PassesPath`, as :func:`render_frame_passes`).
     """
     target = _absolute(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     with _saved_image_settings(scene):
-        _save_render_result(scene, target)
-    return target
+        seconds = _save_render_result(scene, target, denoise_light=denoise_light)
+    written = PassesPath(target)
+    written.denoise_seconds = seconds
+    return written
 
 
-def _save_render_result(scene, target: Path) -> None:
-    """Save 'Render Result' with the current (multilayer EXR) settings, then add the matrices."""
+def _save_render_result(scene, target: Path, *, denoise_light: bool = False, extra=None) -> float:
+    """Save 'Render Result' with the current (multilayer EXR) settings, denoise, add the matrices.
+
+    Returns the seconds the light denoising took (0.0 when off).
+    """
     result = bpy.data.images.get("Render Result")
     if result is None or result.type != "RENDER_RESULT":
         raise RenderSetupError(
@@ -412,7 +493,208 @@ def _save_render_result(scene, target: Path) -> None:
             result.save_render(str(partial), scene=scene)
         except RuntimeError as error:
             raise RenderSetupError(f"Could not write {target}: {error}") from None
-        add_header_attributes(partial, {"worldToCamera": world_to_camera, "worldToNDC": world_to_ndc})
+        seconds = denoise_light_passes(partial) if denoise_light else 0.0
+        attributes = {"worldToCamera": world_to_camera, "worldToNDC": world_to_ndc, **(extra or {})}
+        if denoise_light:
+            attributes["toonDenoiseSeconds"] = f"{seconds:.4f}"
+        add_header_attributes(partial, attributes)
+    return seconds
+
+
+# --------------------------------------------------------------------------
+# Denoising the diffuse light passes
+
+
+def denoise_light_passes(path: str | os.PathLike, *, layer: str | None = None) -> float:
+    """Denoise the diffuse light passes of a passes EXR in place, with OpenImageDenoise.
+
+    Blender's compositor does it: a temporary scene (removed afterwards; no
+    other scene or compositor is touched) whose compositor reads ``path``
+    with an Image node and runs a Denoise node (HDR) on Diffuse Direct and on
+    Diffuse Indirect, each guided by Diffuse Color (albedo) and Normal, into
+    a File Output node; rendering it runs the compositor only (there is no
+    Render Layers node).  The denoised light then replaces the noisy in the
+    file; every other channel and the header are kept.  ``layer`` is the
+    view layer in the file (default the first).  A file without light passes
+    is left as it is.  Returns the wall time in seconds.
+    """
+    import time
+
+    from toon_core.io import exr as toon_exr
+
+    start = time.perf_counter()
+    path = Path(path)
+    contents = toon_exr.read_exr(path, header_only=True)
+    layers = toon_exr.blender_layers(contents.channels)
+    layer_name = layer if layer is not None else next(iter(layers), None)
+    channels = layers.get(layer_name, {})
+    lights = [name for name in _LIGHT_NAMES if f"{name}.R" in channels]
+    if not lights:
+        return time.perf_counter() - start
+    albedo = next((name for name in _ALBEDO_NAMES if f"{name}.R" in channels), None)
+    normal = "Normal" if "Normal.X" in channels else None
+    with _temporary_folder() as folder:
+        denoised_file = _run_denoise_compositor(
+            path, layer_name, lights, albedo, normal, contents.size, folder
+        )
+        denoised = toon_exr.read_exr(denoised_file).channels
+        replacements = {}
+        for name in lights:
+            for channel in "RGB":
+                source = next((k for k in denoised if k.endswith(f"{name}.{channel}")), None)
+                if source is None:
+                    raise RenderSetupError(
+                        f"Denoising {path.name} wrote no {name}.{channel} (channels: {', '.join(denoised)})"
+                    )
+                replacements[channels[f"{name}.{channel}"]] = denoised[source]
+    _replace_channels(path, replacements)
+    return time.perf_counter() - start
+
+
+def _pass_names(role: str) -> tuple[str, ...]:
+    from toon_core.pass_roles import ROLES_BY_NAME
+
+    return ROLES_BY_NAME[role].blender_names
+
+
+_LIGHT_NAMES = (*_pass_names("light_direct"), *_pass_names("light_indirect"))
+_ALBEDO_NAMES = _pass_names("albedo")
+
+
+@contextlib.contextmanager
+def _temporary_folder() -> Iterator[Path]:
+    import shutil
+    import tempfile
+
+    folder = Path(tempfile.mkdtemp(prefix="toon_denoise_", dir=bpy.app.tempdir or None))
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _run_denoise_compositor(path: Path, layer_name, lights, albedo, normal, size, folder: Path) -> Path:
+    """Render a compositor-only scene: Image(path) -> Denoise per light pass -> File Output in ``folder``."""
+    width, height = size
+    images_before = set(bpy.data.images)
+    image = bpy.data.images.load(str(path), check_existing=False)
+    scene = bpy.data.scenes.new(".toon_denoise")
+    group = None
+    try:
+        scene.render.resolution_x, scene.render.resolution_y = width, height
+        scene.render.resolution_percentage = 100
+        scene.render.use_compositing = True
+        scene.render.use_sequencer = False
+        if hasattr(scene, "compositing_node_group"):  # 5.x
+            group = bpy.data.node_groups.new(".toon_denoise", "CompositorNodeTree")
+            scene.compositing_node_group = group
+            tree = group
+        else:  # 4.x: the tree belongs to the scene (created with default nodes)
+            scene.use_nodes = True
+            tree = scene.node_tree
+            for node in list(tree.nodes):
+                tree.nodes.remove(node)
+        source = tree.nodes.new("CompositorNodeImage")
+        source.image = image
+        if hasattr(source, "layer") and layer_name:
+            with contextlib.suppress(TypeError, ValueError):
+                source.layer = layer_name
+        output = tree.nodes.new("CompositorNodeOutputFile")
+        _set_multilayer_exr_output(output, folder)
+        for name in lights:
+            socket = _add_output_item(output, name)
+            denoiser = tree.nodes.new("CompositorNodeDenoise")
+            # HDR: light exceeds 1.  Prefilter FAST: the guides are first-hit
+            # passes, clean already; ACCURATE would denoise them too (~3x the time).
+            _set_option(denoiser, "HDR", "use_hdr", True, True)
+            _set_option(denoiser, "Prefilter", "prefilter", "Fast", "FAST")
+            tree.links.new(_output(source, name), denoiser.inputs["Image"])
+            if albedo is not None:
+                tree.links.new(_output(source, albedo), denoiser.inputs["Albedo"])
+            if normal is not None:
+                tree.links.new(_output(source, normal), denoiser.inputs["Normal"])
+            tree.links.new(denoiser.outputs[0], socket)
+        result = bpy.ops.render.render(scene=scene.name)
+        if "FINISHED" not in result:
+            raise RenderSetupError(f"Denoising {path.name} was cancelled ({', '.join(sorted(result))})")
+    finally:
+        bpy.data.scenes.remove(scene)
+        if group is not None:
+            bpy.data.node_groups.remove(group)
+        for leftover in set(bpy.data.images) - images_before:  # ours, and a "Viewer Node" (4.x)
+            if leftover == image or leftover.type == "COMPOSITING":
+                bpy.data.images.remove(leftover)
+    written = sorted(folder.glob("*.exr"))
+    if len(written) != 1:
+        raise RenderSetupError(
+            f"Denoising {path.name}: the compositor wrote {len(written)} files instead of one"
+        )
+    return written[0]
+
+
+def _set_option(node, socket: str, attribute: str, socket_value, attribute_value) -> None:
+    """A node option that is an input socket in newer Blenders and a property in older ones."""
+    if socket in node.inputs:
+        node.inputs[socket].default_value = socket_value
+    else:
+        setattr(node, attribute, attribute_value)
+
+
+def _output(node, name: str):
+    socket = node.outputs.get(name)
+    if socket is None:
+        available = ", ".join(o.name for o in node.outputs)
+        raise RenderSetupError(f"The compositor's Image node has no {name!r} output (it has {available})")
+    return socket
+
+
+def _set_multilayer_exr_output(node, folder: Path) -> None:
+    """A File Output node writing one 32-bit multilayer EXR into ``folder`` (5.x and 4.x names)."""
+    fmt = node.format
+    if hasattr(node, "directory"):  # 5.x
+        node.directory = str(folder) + os.sep
+        node.file_name = "denoised"
+        fmt.media_type = "MULTI_LAYER_IMAGE"
+    else:  # 4.x
+        node.base_path = str(folder / "denoised_")
+    fmt.file_format = "OPEN_EXR_MULTILAYER"
+    fmt.color_depth = "32"
+    fmt.exr_codec = "ZIP"
+    if hasattr(node, "layer_slots"):
+        node.layer_slots.clear()
+
+
+def _add_output_item(node, name: str):
+    """A new input of a File Output node named ``name``; returns the socket."""
+    if hasattr(node, "file_output_items"):  # 5.x
+        node.file_output_items.new("RGBA", name)
+    else:
+        node.layer_slots.new(name)
+    return node.inputs[name]
+
+
+def _replace_channels(path: Path, replacements: dict[str, np.ndarray]) -> None:
+    """Rewrite the EXR ``path`` with some channels' pixels replaced (parts, headers and layout kept)."""
+    import OpenEXR
+
+    with OpenEXR.File(str(path), separate_channels=True) as exr:
+        parts = []
+        for part in exr.parts:
+            channels = {}
+            for name, channel in part.channels.items():
+                pixels = replacements.get(name, channel.pixels)
+                channels[name] = OpenEXR.Channel(np.ascontiguousarray(pixels, dtype=channel.pixels.dtype))
+            header = {key: value for key, value in part.header.items() if key not in _DERIVED_HEADER}
+            parts.append((part.name(), header, channels))
+    if len(parts) == 1 and not parts[0][0]:  # a single-part file (4.x) stays one
+        _, header, channels = parts[0]
+        OpenEXR.File(header, channels).write(str(path))
+    else:
+        OpenEXR.File([OpenEXR.Part(h, c, name=n) for n, h, c in parts]).write(str(path))
+
+
+_DERIVED_HEADER = frozenset({"channels", "chunkCount", "name", "version"})
+"""Header entries OpenEXR computes when writing."""
 
 
 def _absolute(path: str | os.PathLike) -> Path:

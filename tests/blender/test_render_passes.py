@@ -548,7 +548,10 @@ def test_sample_files_open_here_and_are_set_up_for_the_styles(open_blend, blend_
     assert scene.render.engine == "CYCLES"
     assert (scene.render.resolution_x, scene.render.resolution_y) == (320, 240)
     render_passes.check_scene(scene)
-    assert render_passes.enable_passes(scene) == []  # every pass already on
+    # Every pass the styles read is on; the files predate the Emission and
+    # Cryptomatte passes, which render_frame_passes turns on for its render.
+    newer = {"Emission", "Cryptomatte Object", "Cryptomatte Material"}
+    assert set(render_passes.enable_passes(scene)) <= newer
     indices = [obj.pass_index for obj in scene.objects if obj.type == "MESH"]
     assert len(set(indices)) == len(indices) and 0 not in indices
     if name == "still_life":
