@@ -128,6 +128,9 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False,
             f"{path}: the file is truncated or damaged (no pixel data for {lost}"
             f"{'; OpenEXR: ' + ' '.join(detail.split()) if detail else ''}); render or copy it again"
         )
+    if said:  # the read went well: what was printed meanwhile (maybe not OpenEXR's) goes on to stderr
+        with contextlib.suppress(Exception):
+            sys.stderr.write("\n".join(said) + "\n")
     return ExrContents(channels, header, size, chunk_counts, str(path))
 
 
