@@ -40,7 +40,7 @@ def reach(width: float) -> int:
 
 
 def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre: str = "edge",
-                  smooth: bool = True) -> np.ndarray:
+                  smooth: bool = True, positions: dict | None = None) -> np.ndarray:
     """(H, W) float32 distance in pixels from each pixel centre to the line; inf beyond ``within``.
 
     Parameters
@@ -55,6 +55,9 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
     smooth : straighten the staircase of whole-pixel crossings first (see
         :func:`_smoothed_offsets`); the result then depends on crossings up to
         ``SMOOTHING_REACH`` pixels away.
+    positions : optional ``{axis: pair image}``, where each crossing lies, in
+        pixels from the pair's midpoint towards its second pixel (e.g. from
+        :func:`silhouette_positions`); ``centre``'s shift towards the mark is added.
     """
     height, width = shape
     distance = np.full(shape, np.inf, np.float32)
@@ -66,10 +69,12 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
         mark_a, mark_b = pairs[axis]
         crossing[axis] = mark_a | mark_b
         toward = _TOWARD_MARK[centre] if isinstance(centre, str) else float(centre)
+        offset[axis] = None
         if toward:
             offset[axis] = (mark_b.astype(np.float32) - mark_a.astype(np.float32)) * np.float32(toward)
-        else:
-            offset[axis] = None
+        if positions is not None:
+            at = np.clip(positions[axis], np.float32(-0.5), np.float32(0.5))
+            offset[axis] = at if offset[axis] is None else np.clip(at + offset[axis], -0.5, 0.5)
     across, down = crossing[1], crossing[0]  # (H, W-1) and (H-1, W)
     # cell (i, j) has corners (i, j) .. (i+1, j+1); its four sides:
     sides = (across[:-1, :], across[1:, :], down[:, :-1], down[:, 1:])  # top, bottom, left, right
@@ -229,9 +234,12 @@ def coverage_of_distance(distance: np.ndarray, width: float) -> np.ndarray:
     return np.clip(cover, np.float32(0), np.float32(1), out=cover)
 
 
-def line_coverage(shape: tuple[int, int], pairs: dict, width: float, *, centre: str = "edge") -> np.ndarray:
+def line_coverage(shape: tuple[int, int], pairs: dict, width: float, *, centre: str = "edge",
+                  positions: dict | None = None) -> np.ndarray:
     """(H, W) float32 coverage in [0, 1] of the line the marked pairs cross, ``width`` pixels wide."""
-    return coverage_of_distance(edge_distance(shape, pairs, within=width / 2 + 0.5, centre=centre), width)
+    distance = edge_distance(shape, pairs, within=width / 2 + 0.5, centre=centre, positions=positions)
+    return coverage_of_distance(distance, width)
+
 
 
 def foreground_coverage(foreground: np.ndarray) -> np.ndarray:
@@ -249,3 +257,22 @@ def foreground_coverage(foreground: np.ndarray) -> np.ndarray:
     signed = np.where(foreground, distance, -distance)
     signed += np.float32(0.5)
     return np.clip(signed, np.float32(0), np.float32(1), out=signed)
+
+
+def silhouette_positions(foreground: np.ndarray, alpha: np.ndarray) -> dict:
+    """Where the silhouette crosses each foreground/background pair, from the alpha pass's coverage.
+
+    For an edge across the pair at distance ``u`` (in pixels, from the foreground
+    pixel's centre towards the background one), box-filtered coverage gives
+    ``alpha_fg + alpha_bg = u + 0.5``; so ``u = alpha_fg + alpha_bg - 0.5``,
+    clipped to [0, 1].  Returns ``{axis: pair image}`` for :func:`edge_distance`'s
+    ``positions`` (pixels from the midpoint towards the second pixel; 0 elsewhere).
+    """
+    out = {}
+    for axis in nb.AXES:
+        fg_a = nb.first(foreground, axis)
+        u = np.clip(nb.first(alpha, axis) + nb.second(alpha, axis) - np.float32(0.5), 0, 1) - np.float32(0.5)
+        toward_second = np.where(fg_a, u, -u)  # from the midpoint, towards the background pixel when it is second
+        toward_second[fg_a == nb.second(foreground, axis)] = 0
+        out[axis] = toward_second.astype(np.float32, copy=False)
+    return out

@@ -57,7 +57,7 @@ from ..errors import ParameterError
 from ..passes import Passes
 from . import hatch, pen, sketch, toon  # noqa: F401  (style modules register themselves on import)
 from .intensity import Shading, resolve_shading, shade, warn_if_uncoloured
-from .antialias import SMOOTHING_REACH, foreground_coverage, line_coverage
+from .antialias import SMOOTHING_REACH, foreground_coverage, line_coverage, silhouette_positions
 from .compose import union
 from .neighbours import mark_pairs, widen
 from .outlines import inner_line_pairs, outer_line_pairs, weak_threshold
@@ -118,8 +118,7 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     if box is None:
         return canvases
     rows, cols = box
-    alpha_coverage = passes.alpha is not None and bool(
-        np.any((passes.alpha[rows, cols] > 0) & (passes.alpha[rows, cols] < 1)))
+    alpha_coverage = _has_coverage(None if passes.alpha is None else passes.alpha[rows, cols])
     halo = max(shared_rows(p) + entries[name].neighbourhood(p) for name, p in resolved.items())
     whole = SharedWork(passes.crop(rows, cols))  # results that depend on whole lines
     frame_inner = {_inner_key(p): whole.inner_pairs(p) for p in resolved.values() if p.inner_lines}
@@ -145,6 +144,11 @@ def shared_rows(params: StyleParams) -> int:
     if params.antialias:
         rows += SMOOTHING_REACH + 1  # anti-aliased lines straighten their points along the line
     return rows
+
+
+def _has_coverage(alpha: np.ndarray | None) -> bool:
+    """Whether an alpha pass has levels between 0 and 1 (else it says only inside or outside)."""
+    return alpha is not None and bool(np.any((alpha > 0) & (alpha < 1)))
 
 
 def _inner_key(params: StyleParams) -> tuple:
@@ -191,10 +195,14 @@ class SharedWork:
     compute their lines once.
     """
 
-    def __init__(self, passes: Passes | None, *, alpha_coverage: bool = False):
+    def __init__(self, passes: Passes | None, *, alpha_coverage: bool | None = None):
         self.passes = passes
+        if alpha_coverage is None:
+            alpha_coverage = _has_coverage(passes.alpha) if passes is not None else False
         self.alpha_coverage = alpha_coverage
-        """True when the frame's alpha pass has levels between 0 and 1 (then it is the silhouettes' coverage)."""
+        """True when the frame's alpha pass has levels between 0 and 1 (then it is the silhouettes' coverage).
+
+        Decided once per frame by stylize_many, so every strip draws alike."""
         self._cache: dict[tuple, Any] = {}
 
     def cached(self, key: tuple, compute: Callable[[], Any]) -> Any:
@@ -219,10 +227,8 @@ class SharedWork:
     def outer_pairs(self, params: StyleParams) -> dict:
         """Pairs crossing an outer line: depth jumps, silhouettes, object (and material) changes."""
         identities = []
-        if params.object_lines:
-            ids = self.passes.object_id if self.passes.object_id is not None else self.passes.object_index
-            if ids is not None:
-                identities.append(ids)
+        if params.object_lines and self.passes.object_id is not None:
+            identities.append(self.passes.object_id)
         if params.material_lines and self.passes.material_id is not None:
             identities.append(self.passes.material_id)
         key = ("outer pairs", params.depth_threshold, params.depth_threshold_mode,
@@ -247,9 +253,9 @@ class SharedWork:
             continue_threshold=weak,
         ))
 
-    def _coverage(self, pairs: dict, width: int, antialias: bool, centre: str) -> np.ndarray:
+    def _coverage(self, pairs: dict, width: int, antialias: bool, centre: str, positions=None) -> np.ndarray:
         if antialias:
-            return line_coverage(self.passes.shape, pairs, width, centre=centre)
+            return line_coverage(self.passes.shape, pairs, width, centre=centre, positions=positions)
         return widen(mark_pairs(self.passes.shape, pairs), width)
 
     def outer(self, params: StyleParams, *, antialias: bool | None = None) -> np.ndarray:
@@ -259,7 +265,12 @@ class SharedWork:
         smooth = self.antialiased(params) if antialias is None else antialias
         key = ("outer", params.depth_threshold, params.depth_threshold_mode, params.object_lines,
                params.material_lines, params.line_width, smooth)
-        return self._get(key, lambda: self._coverage(self.outer_pairs(params), params.line_width, smooth, "edge"))
+        positions = None
+        if smooth and self.alpha_coverage:  # the silhouette's position between pixels, from the alpha pass
+            positions = self._get(("silhouette positions",), lambda: silhouette_positions(
+                self.passes.foreground, np.clip(self.passes.alpha, np.float32(0), np.float32(1))))
+        return self._get(key, lambda: self._coverage(self.outer_pairs(params), params.line_width, smooth, "edge",
+                                                     positions))
 
     def inner(self, params: StyleParams, *, antialias: bool | None = None) -> np.ndarray:
         """(h, w) inner line coverage: float32 when anti-aliased, else bool; all 0 when off."""
