@@ -71,6 +71,20 @@ def test_twelve_frames_on_the_cluster_match_the_local_run(frames, tmp_path, farm
     for name in names:
         assert (tmp_path / "remote" / name).read_bytes() == (tmp_path / "local" / name).read_bytes(), name
 
+    again = subprocess.run(stylize(frames, tmp_path / "remote", "--scheduler", farm.address, "--skip-existing"),
+                           capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0 and "skipping 12 frame(s) whose outputs all exist" in again.stderr
+
+    broken = tmp_path / "broken_0013.exr"
+    broken.write_bytes((frames / "shot_0001.exr").read_bytes()[:3000])  # truncated
+    mixed = subprocess.run([*TOON_CORE, "stylize", str(frames / "shot_0002.exr"), str(broken), "-o",
+                            str(tmp_path / "mixed" / "m_####.png"), "--scheduler", farm.address],
+                           capture_output=True, text=True, timeout=120)
+    assert mixed.returncode == 1, mixed.stderr
+    assert "frame    13  FAILED: " in mixed.stderr and "broken_0013.exr" in mixed.stderr
+    assert "wrote 1 image(s) from 1 of 2 input(s), 1 failed" in mixed.stderr
+    assert sorted(p.name for p in (tmp_path / "mixed").iterdir()) == ["m_0002.png"]
+
 
 def test_a_worker_killed_mid_run_loses_no_frame_and_writes_none_twice(frames, tmp_path, farm):
     out = tmp_path / "out"
