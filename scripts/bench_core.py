@@ -24,8 +24,6 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 import toon_core  # noqa: E402
 from toon_core.synthetic import still_life  # noqa: E402
 
@@ -74,6 +72,8 @@ def main() -> int:
     for name in ("toon", "debug"):
         rows.append((f"  {name}, light_smoothing=0", median_ms(
             lambda name=name: toon_core.stylize(_fresh(passes), name, light_smoothing=0), args.runs)))
+    rows.append(("  toon, band_source=lit_colour", median_ms(
+        lambda: toon_core.stylize(_fresh(passes), "toon", band_source="lit_colour"), args.runs)))
     rows.append(("stylize_many (all four)", median_ms(
         lambda: toon_core.stylize_many(_fresh(passes), {n: n for n in toon_core.PRESETS}), args.runs)))
     with tempfile.TemporaryDirectory() as folder:
