@@ -15,6 +15,7 @@ from toon_core.synthetic import still_life
 from toon_core.styles import hatch
 from toon_core.styles.params import HatchParams
 
+from hatch_measures import off_lattice_share, stroke_directions as directions, stroke_spacing
 from synthetic_passes import grey_for_intensity
 
 WIDTH, HEIGHT = 256, 192
@@ -96,30 +97,6 @@ def test_tone_and_direction_split():
 # Strokes
 
 
-def directions(ink, *, share=0.2):
-    """Stroke directions found by the FFT: orientations (degrees, mod 180) of strong spectral peaks."""
-    patch = ink - ink.mean()
-    window = np.outer(np.hanning(patch.shape[0]), np.hanning(patch.shape[1]))
-    spectrum = np.abs(np.fft.fftshift(np.fft.fft2(patch * window))) ** 2
-    fy, fx = np.meshgrid(np.fft.fftshift(np.fft.fftfreq(patch.shape[0])),
-                         np.fft.fftshift(np.fft.fftfreq(patch.shape[1])), indexing="ij")
-    radius = np.hypot(fx, fy)
-    band = (radius > 0.05) & (radius < 0.45)
-    # the strokes run perpendicular to their frequency vector; screen y is up
-    stroke_angle = (np.degrees(np.arctan2(fy, -fx)) + 90.0) % 180.0
-    histogram, _ = np.histogram(stroke_angle[band], bins=36, range=(0, 180), weights=spectrum[band])
-    strong = histogram >= share * histogram.max()
-    # contiguous runs of strong bins (circularly) are one direction
-    starts = strong & ~np.roll(strong, 1)
-    found = []
-    for start in np.flatnonzero(starts):
-        run = [start]
-        while strong[(run[-1] + 1) % 36] and len(run) < 36:
-            run.append((run[-1] + 1) % 36)
-        found.append(float(np.average(np.array(run) * 5 + 2.5, weights=histogram[run])))
-    return found
-
-
 @pytest.mark.parametrize("anchor", ["surface", "screen"])
 def test_one_stroke_direction_in_light_tones_and_crossing_ones_in_the_darks(anchor):
     light = directions(inside(ink_of(wall(0.65), anchor=anchor)))
@@ -127,6 +104,10 @@ def test_one_stroke_direction_in_light_tones_and_crossing_ones_in_the_darks(anch
     dark = directions(inside(ink_of(wall(0.2), anchor=anchor)))
     assert len(dark) >= 2, dark
     assert any(abs(a - 135.0) <= 5 for a in dark), dark
+
+
+def test_a_flat_light_wall_is_a_clean_lattice():
+    assert off_lattice_share(inside(ink_of(wall(0.65)))) < 0.01
 
 
 def test_the_angle_parameter_turns_the_strokes():
@@ -184,19 +165,6 @@ def test_strokes_move_with_the_wall_when_the_camera_pans(k, tone):
                          ink_of(wall(tone, depth=depth, camera_x=step), anchor="screen"), k)
     if k == 5 and tone > 0.55:  # half a period across 45-degree strokes 7 px apart: they stay put
         assert screen < 0.3
-
-
-def stroke_spacing(ink):
-    """On-screen distance between strokes (px): the strongest spatial frequency of the ink."""
-    patch = ink - ink.mean()
-    window = np.outer(np.hanning(patch.shape[0]), np.hanning(patch.shape[1]))
-    size = 512  # zero padding: finer frequency steps
-    spectrum = np.abs(np.fft.fft2(patch * window, s=(size, size))) ** 2
-    spectrum[0, 0] = 0
-    fy, fx = np.meshgrid(np.fft.fftfreq(size), np.fft.fftfreq(size), indexing="ij")
-    spectrum[np.hypot(fx, fy) < 0.04] = 0
-    peak = np.unravel_index(np.argmax(spectrum), spectrum.shape)
-    return 1.0 / np.hypot(fx[peak], fy[peak])
 
 
 def test_a_slow_dolly_keeps_the_spacing_and_the_strokes():

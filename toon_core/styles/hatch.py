@@ -386,9 +386,11 @@ def surface_directions(angle: float):
     ``angle``, +90, +45 degrees on a wall that faces the camera).  Those planes all
     contain the view axis, so on a surface parallel to it (a floor under a level
     camera, a side wall) every direction would draw the same lines; there the
-    crossing directions use planes of constant depth instead (lines along the
-    horizon on a floor) and half-way between (diagonals).  Direction 1 is the same
-    everywhere, so single hatching never switches.
+    crossing directions come from planes of constant depth (lines along the
+    horizon on a floor, following the silhouette near the rim of a round object)
+    and from planes half-way between (diagonals).  Direction 1 is the same
+    everywhere (on a floor: lines towards the vanishing point), so single
+    hatching never mixes two kinds of strokes.
     """
     normals = []
     for a in direction_angles(angle):
