@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from toon_core.io.exr import add_header_attributes, write_passes
-from toon_core.io.exr_header import _read_header
+from toon_core.io.exr_header import headers_end
 from toon_core.io.image_io import read_png
 from toon_core.synthetic import still_life
 
@@ -63,15 +63,6 @@ def slow_frames(tmp_path_factory):
     return folder
 
 
-def header_end(data: bytes) -> int:
-    position = 8
-    multipart = bool(struct.unpack_from("<i", data, 4)[0] & 0x1000)
-    while True:
-        _, position = _read_header(data, position)
-        if not multipart or data[position] == 0:
-            return position
-
-
 # ----------------------------------------------------------------------------
 # Damaged headers
 
@@ -100,7 +91,7 @@ def test_random_header_corruption_never_escapes(tmp_path, layout):
     """200 seeded cases of 1-3 random bytes changed in the header(s) of a small EXR."""
     write_passes(tmp_path / "base.exr", still_life(24, 16), layout=layout)
     data = (tmp_path / "base.exr").read_bytes()
-    end = header_end(data)
+    end = headers_end(data)
     rng = np.random.default_rng(2026 if layout == "blender5" else 9)
     inputs = tmp_path / "in"
     inputs.mkdir()

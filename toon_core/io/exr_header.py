@@ -67,6 +67,21 @@ def with_attributes(data: bytes, attributes: dict, chunk_counts: list[int]) -> b
     return b"".join(out)
 
 
+def headers_end(data: bytes) -> int:
+    """The file offset where an EXR's header(s) end and its offset tables begin."""
+    if data[:4] != _MAGIC:
+        raise PassError("not an OpenEXR file")
+    (version,) = struct.unpack_from("<i", data, 4)
+    multipart = bool(version & _MULTIPART_FLAG)
+    position = 8
+    while True:
+        _, position = _read_header(data, position)
+        if not multipart:
+            return position
+        if data[position:position + 1] == b"\0":
+            return position + 1
+
+
 def _read_header(data: bytes, position: int) -> tuple[bytes, int]:
     """The attributes of one header (without its terminating null byte), and where it ends."""
     start = position
