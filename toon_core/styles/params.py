@@ -292,7 +292,10 @@ class HatchParams(StyleParams):
     style: ClassVar[str] = "hatch"
 
     spacing: float = _param(
-        7.0, "Distance between parallel strokes on screen, in pixels.", minimum=2.0, maximum=64.0
+        7.0,
+        "Distance between parallel strokes on screen, in pixels, at line_width 1 (it scales "
+        "with line_width, so wider lines make a coarser hatching of the same tone).",
+        minimum=2.0, maximum=64.0,
     )
     angle: float = _param(
         45.0, "Angle of the first strokes on screen, degrees counter-clockwise from horizontal.",
