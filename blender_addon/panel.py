@@ -30,6 +30,8 @@ class TOON_PT_render(bpy.types.Panel):
 
         layout.separator()
         layout.operator("toon.setup_passes", icon="RENDERLAYERS")
+        layout.prop(settings, "denoise_light")
+        layout.prop(settings, "supersample")
         row = layout.row(align=True)
         row.operator("toon.render_stylized", icon="RENDER_STILL")
         restylize = row.row(align=True)

@@ -7,7 +7,7 @@ when Blender quits), and its path is stored on the scene (``scene.toon.last_pass
 A saved .blend reopened in a new session points to a file that is gone, so
 Restylize asks for a render instead of showing a stale one.
 
-Decoding a 1080p passes EXR takes about as long as stylising it, so the decoded
+Decoding a 1080p passes EXR takes about as long as stylizing it, so the decoded
 ``toon_core.Passes`` of the last file read are kept in a :class:`PassesCache`.
 The cache belongs to the WindowManager type (an attribute set by
 :func:`register`, deleted by :func:`unregister`): it lives as long as the
@@ -22,16 +22,19 @@ import os
 import re
 import tempfile
 from pathlib import Path
+from typing import NamedTuple
 
 import bpy
 import numpy as np
 import toon_core
+from toon_core.styles import resample
 
 from . import render_passes
 
 RESULT_IMAGE = "Toon Result"
 STYLIZED_SUFFIX = "_toon"
 CACHE_ATTRIBUTE = "toon_passes_cache"
+KEPT_ATTRIBUTE = "toon_kept_frames"
 
 
 class NoRenderError(toon_core.ToonError):
@@ -54,15 +57,23 @@ def last_passes(scene) -> Path | None:
 def render_passes_of(scene, view_layer) -> Path:
     """Render the current frame's passes and keep them as the scene's last render.
 
+    The panel's render options apply: ``scene.toon.denoise_light`` (OpenImageDenoise
+    of the diffuse light passes) and ``scene.toon.supersample`` (N x the
+    resolution; remembered as ``scene.toon.last_supersample`` for stylizing).
     The render goes to a scratch file first; ``scene.toon.last_passes`` changes
     only once a complete file exists.  The user's render settings are restored
     by ``render_passes`` (also on failure).
     """
+    settings = scene.toon
     scratch = _session_file(scene, "rendering")
-    render_passes.render_frame_passes(scene, scratch, view_layer=view_layer)
+    render_passes.render_frame_passes(
+        scene, scratch, view_layer=view_layer,
+        denoise_light=settings.denoise_light, supersample=settings.supersample,
+    )
     final = _session_file(scene, "passes")
     os.replace(scratch, final)
-    scene.toon.last_passes = str(final)
+    settings.last_passes = str(final)
+    settings.last_supersample = settings.supersample
     return final
 
 
@@ -89,9 +100,17 @@ def read_passes(path) -> toon_core.Passes:
     return cache.read(path) if cache is not None else toon_core.read_passes(path)
 
 
-def stylize_file(path, params: toon_core.StyleParams) -> np.ndarray:
-    """(H, W, 4) display-referred RGBA of the passes in ``path``, row 0 at the top."""
-    return toon_core.stylize(read_passes(path), params)
+def stylize_file(path, params: toon_core.StyleParams, *, supersample: int = 1) -> np.ndarray:
+    """(H, W, 4) display-referred RGBA of the passes in ``path``, row 0 at the top.
+
+    ``supersample`` N: the passes are N x the output size; they are stylized
+    with widths in pixels scaled by N and filtered down by N.
+    """
+    passes = read_passes(path)
+    if supersample <= 1:
+        return toon_core.stylize(passes, params)
+    rgba = toon_core.stylize(passes, resample.supersampled_params(params, supersample))
+    return resample.downsample(rgba, supersample)
 
 
 def stylize_last(scene, params: toon_core.StyleParams) -> np.ndarray:
@@ -101,7 +120,7 @@ def stylize_last(scene, params: toon_core.StyleParams) -> np.ndarray:
             "Restylize needs a render to work from: click Render Stylized first "
             "(after that, Restylize reuses its passes without rendering again)"
         )
-    return stylize_file(path, params)
+    return stylize_file(path, params, supersample=max(1, scene.toon.last_supersample))
 
 
 def show_result(rgba: np.ndarray):
@@ -144,7 +163,7 @@ def _show_in_image_editors(image) -> None:
 
 
 def stylized_frame_path(scene, frame: int) -> Path:
-    """Where a stylised frame goes: beside the frame Blender writes, ``<name>_toon.png``.
+    """Where a stylized frame goes: beside the frame Blender writes, ``<name>_toon.png``.
 
     ``//out/shot_####`` -> ``out/shot_0007_toon.png`` for frame 7; for movie
     output, ``<folder>/<name>_toon_0007.png`` in the movie's folder.
@@ -158,14 +177,14 @@ def stylized_frame_path(scene, frame: int) -> Path:
 
 
 def save_result(scene, rgba: np.ndarray) -> Path:
-    """Write the stylised current frame beside the render output (folders created as Blender does)."""
+    """Write the stylized current frame beside the render output (folders created as Blender does)."""
     path = stylized_frame_path(scene, scene.frame_current)
     path.parent.mkdir(parents=True, exist_ok=True)
     return toon_core.write_image(path, rgba)
 
 
 def stylize_written_frame(scene, params: toon_core.StyleParams) -> Path:
-    """During an animation render: stylise the frame just written, save it beside the output."""
+    """During an animation render: stylize the frame just written, save it beside the output."""
     scratch = render_passes.save_render_result_passes(scene, _session_file(scene, "frame"))
     try:
         rgba = toon_core.stylize(toon_core.read_passes(scratch), params)  # once: no caching
@@ -174,8 +193,46 @@ def stylize_written_frame(scene, params: toon_core.StyleParams) -> Path:
     return save_result(scene, rgba)
 
 
+class KeptFrame(NamedTuple):
+    """A frame of an animation render whose stylizing waits for the render to end."""
+
+    scene: str
+    frame: int
+    passes: Path
+    target: Path
+
+
+def keep_written_frame(scene) -> KeptFrame:
+    """During an animation render: save the frame's passes for :func:`stylize_kept_frame` later.
+
+    The light denoising renders a compositor-only scene, and no render can
+    start inside a render (it would end the animation), so frames whose light
+    is denoised are stylized once the animation render is complete.
+    """
+    frame = scene.frame_current
+    passes = render_passes.save_render_result_passes(scene, _session_file(scene, f"frame_{frame:06d}"))
+    return KeptFrame(scene.name, frame, passes, stylized_frame_path(scene, frame))
+
+
+def stylize_kept_frame(kept: KeptFrame, params: toon_core.StyleParams, *, denoise_light: bool = True) -> Path:
+    """Denoise a kept frame's light (if asked), stylize it, save it where its frame goes; the passes go."""
+    try:
+        if denoise_light:
+            render_passes.denoise_light_passes(kept.passes)
+        rgba = toon_core.stylize(toon_core.read_passes(kept.passes), params)
+    finally:
+        kept.passes.unlink(missing_ok=True)
+    kept.target.parent.mkdir(parents=True, exist_ok=True)
+    return toon_core.write_image(kept.target, rgba)
+
+
+def kept_frames() -> list[KeptFrame]:
+    """The frames waiting for their animation render to end (empty when the extension is off)."""
+    return getattr(bpy.types.WindowManager, KEPT_ATTRIBUTE, [])
+
+
 def restylize_quietly(scene, params_of) -> None:
-    """Restylise the last render if there is one; for property update callbacks.
+    """Restylize the last render if there is one; for property update callbacks.
 
     Update callbacks cannot report to the user, so a core error is printed and
     the image keeps its previous state; the Restylize button reports it.
@@ -185,13 +242,15 @@ def restylize_quietly(scene, params_of) -> None:
     try:
         show_result(stylize_last(scene, params_of()))
     except toon_core.ToonError as error:
-        print(f"Toon Render: could not restylise: {error}")
+        print(f"Toon Render: could not restylize: {error}")
 
 
 def register():
     setattr(bpy.types.WindowManager, CACHE_ATTRIBUTE, PassesCache())
+    setattr(bpy.types.WindowManager, KEPT_ATTRIBUTE, [])
 
 
 def unregister():
-    if CACHE_ATTRIBUTE in vars(bpy.types.WindowManager):
-        delattr(bpy.types.WindowManager, CACHE_ATTRIBUTE)
+    for attribute in (CACHE_ATTRIBUTE, KEPT_ATTRIBUTE):
+        if attribute in vars(bpy.types.WindowManager):
+            delattr(bpy.types.WindowManager, attribute)

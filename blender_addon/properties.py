@@ -14,12 +14,12 @@ import bpy
 import toon_core
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
-from . import pipeline
+from . import pipeline, render_passes
 from .registration import register_classes, unregister_classes
 
 
 def _restylize_on_change(self, context):
-    """Update callback: a changed parameter restylises the last render (no new render)."""
+    """Update callback: a changed parameter restylizes the last render (no new render)."""
     scene = self.id_data
     pipeline.restylize_quietly(scene, lambda: style_params(scene.toon))
 
@@ -69,15 +69,38 @@ def _settings_group(param_groups: dict[str, type]) -> type:
         **{group_attribute(name): PointerProperty(type=cls) for name, cls in param_groups.items()},
         "save_result": BoolProperty(
             name="Save Result",
-            description="Render Stylized also writes the stylised frame beside the render "
+            description="Render Stylized also writes the stylized frame beside the render "
                         "output, named like the output with '_toon.png'",
             default=False,
         ),
         "stylize_animation": BoolProperty(
             name="Stylize Animation Renders",
-            description="Render Animation also writes a stylised PNG beside every frame it "
+            description="Render Animation also writes a stylized PNG beside every frame it "
                         "saves, with the same frame number (needs the passes: Set Up Passes)",
             default=False,
+        ),
+        "denoise_light": BoolProperty(
+            name="Denoise Light",
+            description="Denoise the diffuse light passes with OpenImageDenoise (the compositor's "
+                        "Denoise node, guided by the albedo and normal passes) before stylizing: "
+                        "clean bands at few samples",
+            default=True,
+        ),
+        "supersample": IntProperty(
+            name="Supersample",
+            description="Render the passes at this many times the resolution (with the samples "
+                        "divided by its square, so the render costs about the same), stylize with "
+                        "line widths scaled to match and filter down to the output size",
+            default=1,
+            min=1,
+            max=render_passes.MAX_SUPERSAMPLE,
+        ),
+        "last_supersample": IntProperty(
+            name="Last Supersample",
+            description="The supersampling of the last Render Stylized's passes",
+            default=1,
+            min=1,
+            options={"HIDDEN"},
         ),
         "last_passes": StringProperty(
             name="Last Passes",

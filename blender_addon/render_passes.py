@@ -88,6 +88,9 @@ and 2 ranks are one EXR layer per kind (Blender's default 6 are three)."""
 
 MAX_SUPERSAMPLE = 4
 
+DENOISE_SCENE = ".toon_denoise"
+"""Name of the temporary scene :func:`denoise_light_passes` renders (compositor only)."""
+
 FILM_TRANSPARENT = "Transparent Film"
 """Name :func:`enable_passes` reports for ``render.film_transparent`` (coverage in Combined's alpha)."""
 
@@ -578,7 +581,7 @@ def _run_denoise_compositor(path: Path, layer_name, lights, albedo, normal, size
     width, height = size
     images_before = set(bpy.data.images)
     image = bpy.data.images.load(str(path), check_existing=False)
-    scene = bpy.data.scenes.new(".toon_denoise")
+    scene = bpy.data.scenes.new(DENOISE_SCENE)
     group = None
     try:
         scene.render.resolution_x, scene.render.resolution_y = width, height

@@ -95,12 +95,16 @@ def extension(user_resources):
 
 @pytest.fixture
 def renders():
-    """Counts renders (render_pre calls) while the test runs."""
+    """Counts renders of the scenes (render_pre calls) while the test runs.
+
+    The light denoising's compositor-only render of its temporary scene is not one.
+    """
     calls = []
 
     @bpy.app.handlers.persistent  # survives opening a sample .blend
-    def count(*_args):
-        calls.append(1)
+    def count(scene, *_args):
+        if scene.name != ".toon_denoise":  # render_passes.DENOISE_SCENE
+            calls.append(1)
 
     bpy.app.handlers.render_pre.append(count)
     yield calls
@@ -437,7 +441,7 @@ def test_changing_a_parameter_restylizes_without_rendering(extension, renders):
     first = result_pixels().copy()
     assert len(renders) == 1
 
-    scene.toon.params_toon.line_width = 3  # the update callback restylises
+    scene.toon.params_toon.line_width = 3  # the update callback restylizes
     thick = result_pixels().copy()
     assert not np.array_equal(thick, first)
     assert_shows(expected_rgba(scene))
@@ -504,7 +508,7 @@ def test_animation_render_writes_one_stylized_frame_per_frame(extension, tmp_pat
     assert all(f.shape == (48, 64, 4) for f in frames)
     assert not np.array_equal(frames[0], frames[1])  # the camera orbits: each frame its own
 
-    # Frame 2's passes stylised by the core directly give the same picture.
+    # Frame 2's passes stylized by the core directly give the same picture.
     properties = importlib.import_module(f"{MODULE}.properties")
     passes = tmp_path / "frame2.exr"
     render_passes = importlib.import_module(f"{MODULE}.render_passes")
