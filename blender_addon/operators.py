@@ -33,7 +33,7 @@ class TOON_OT_setup_passes(bpy.types.Operator):
 
 
 class TOON_OT_render_stylized(bpy.types.Operator):
-    """Render the current frame and show it stylised in the image "Toon Result\""""
+    """Render the current frame and show it stylized in the image "Toon Result\""""
 
     bl_idname = "toon.render_stylized"
     bl_label = "Render Stylized"
@@ -48,7 +48,7 @@ class TOON_OT_render_stylized(bpy.types.Operator):
             saved = pipeline.save_result(scene, rgba) if scene.toon.save_result else None
         except toon_core.ToonError as error:
             return _cancel(self, error)
-        self.report({"INFO"}, f"Stylised into {pipeline.RESULT_IMAGE!r}"
+        self.report({"INFO"}, f"Stylized into {pipeline.RESULT_IMAGE!r}"
                     + (f", saved {saved}" if saved else ""))
         return {"FINISHED"}
 
