@@ -135,14 +135,19 @@ def big_declared(path: Path) -> Path:
 
 def test_the_decoded_size_limit_is_checked_from_the_header(small, tmp_path):
     big = big_declared(tmp_path / "big.exr")
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    result = run("stylize", big, "-o", tmp_path / "big.png")
-    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    assert_clean(result)
-    assert result.returncode == 1
-    assert "declares 12000x12000 pixels x 15 channels = 2.16 G values (8.6 GB decoded), over the limit" in result.stderr
-    assert "--max-pixels" in result.stderr
-    assert max(peak_kb, before) < 400_000  # nothing near the 8.6 GB was allocated
+    # The command runs under a parent of its own, whose only child it is: that parent's
+    # RUSAGE_CHILDREN peak is the command's peak memory.
+    measure = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
+               "print(r.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); print(r.stderr)")
+    measured = subprocess.run([sys.executable, "-c", measure, *TOON_CORE, "stylize", str(big), "-o",
+                               str(tmp_path / "big.png")], capture_output=True, text=True, timeout=120)
+    status, peak_kb = map(int, measured.stdout.split("\n", 1)[0].split())
+    stderr = measured.stdout.split("\n", 1)[1]
+    assert "Traceback" not in stderr
+    assert status == 1
+    assert "declares 12000x12000 pixels x 15 channels = 2.16 G values (8.6 GB decoded), over the limit" in stderr
+    assert "--max-pixels" in stderr
+    assert peak_kb < 400_000, peak_kb  # nothing near the 8.6 GB was allocated
     tight = run("stylize", small, "-o", tmp_path / "a.png", "--max-pixels", "1000")
     assert tight.returncode == 1 and "over the limit of 0.00 G" in tight.stderr
     raised = run("stylize", small, "-o", tmp_path / "b.png", "--max-pixels", "1M")
