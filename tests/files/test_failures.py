@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from toon_core.batch.runner import cpu_count
 from toon_core.io.exr import add_header_attributes, write_passes
 from toon_core.io.exr_header import headers_end
 from toon_core.io.image_io import read_png
@@ -344,6 +345,10 @@ def stylize_slow(slow_frames, out: Path, *extra):
             "--style", "toon,debug,sketch,pen", *extra]
 
 
+two_cpus = pytest.mark.skipif(cpu_count() < 2, reason="--jobs 2 needs two CPUs (capped at the CPU count)")
+
+
+@two_cpus
 def test_a_killed_worker_fails_its_frame_not_the_run(slow_frames, tmp_path):
     out = tmp_path / "out"
     process = start(stylize_slow(slow_frames, out, "--jobs", "2"))
@@ -366,6 +371,7 @@ def test_a_killed_worker_fails_its_frame_not_the_run(slow_frames, tmp_path):
     assert "wrote 92 image(s) from 23 of 24 input(s), 1 failed" in stderr
 
 
+@two_cpus
 def test_killing_the_main_process_ends_the_workers(slow_frames, tmp_path):
     process = start(stylize_slow(slow_frames, tmp_path / "out", "--jobs", "2"))
     wait_for_frames(process, 1)
@@ -387,6 +393,7 @@ def test_killing_the_main_process_ends_the_workers(slow_frames, tmp_path):
     assert len(list((tmp_path / "out").glob("*.png"))) == 96
 
 
+@two_cpus
 def test_ctrl_c_stops_cleanly_and_skip_existing_finishes(slow_frames, tmp_path):
     out = tmp_path / "out"
     process = start(stylize_slow(slow_frames, out, "--jobs", "2"), start_new_session=True)
