@@ -15,9 +15,9 @@ from light_measures import near, small_islands
 from synthetic_passes import flat_passes
 
 
-def smoothed(passes, radius, light=None):
+def smoothed(passes, radius, light=None, **options):
     return smooth_light(passes.light if light is None else light, radius, foreground=passes.foreground,
-                        depth=passes.depth, normal=passes.normal, identity=passes.object_id)
+                        depth=passes.depth, normal=passes.normal, identity=passes.object_id, **options)
 
 
 @pytest.mark.parametrize("radius", range(1, 14))
@@ -64,7 +64,7 @@ def two_halves(**changes):
     return flat_passes(depth, normal=normal, light=light, **extra)
 
 
-@pytest.mark.parametrize("edge", ["depth", "normal", "object_id", "background", "shadow"])
+@pytest.mark.parametrize("edge", ["depth", "normal", "object_id", "background"])
 def test_light_never_crosses_an_edge(edge):
     passes = two_halves(**{edge: True})
     out = smoothed(passes, 4)
@@ -72,17 +72,18 @@ def test_light_never_crosses_an_edge(edge):
     np.testing.assert_allclose(out[fg], passes.light[fg], rtol=1e-6)  # each half keeps its own light
 
 
-def test_a_large_step_in_the_light_stops_it_and_a_small_one_does_not():
-    passes = two_halves(object_id=True)
-    plain = flat_passes(passes.depth, normal=passes.normal, light=passes.light)  # no identity
+def test_with_a_shadow_ratio_a_large_step_in_the_light_stops_it_and_a_small_one_does_not():
+    plain = two_halves()  # one flat surface, lit 1.0 and 0.1: a sharp shadow edge
     out = smooth_light(plain.light, 4, foreground=plain.foreground, depth=plain.depth, normal=plain.normal,
-                       identity=None)
-    # without the object id, only the light's own step stops it: the halves differ 10x, so it holds
+                       shadow_ratio=6.0)
     np.testing.assert_allclose(out, plain.light, rtol=1e-6)
     softer = plain.light.copy()
-    softer[:, 10:] = 0.6  # a step of less than LIGHT_RATIO on one surface: that is smoothed
-    out = smooth_light(softer, 4, foreground=plain.foreground, depth=plain.depth, normal=plain.normal)
+    softer[:, 10:] = 0.6  # a step of less than the ratio: that is smoothed
+    out = smooth_light(softer, 4, foreground=plain.foreground, depth=plain.depth, normal=plain.normal,
+                       shadow_ratio=6.0)
     assert 0.6 < out[0, 9, 0] < 1.0
+    by_default = smooth_light(plain.light, 4, foreground=plain.foreground, depth=plain.depth, normal=plain.normal)
+    assert 0.1 < by_default[0, 10, 0] < by_default[0, 9, 0] < 1.0  # off by default: the edge is softened
 
 
 def test_a_steep_plane_is_smoothed_all_over():
@@ -112,7 +113,8 @@ def light_bands(passes, radius, layers=5):
 def test_noisy_bands_agree_with_the_noise_free_bands(scene):
     clean, noisy = scene
     fg = clean.foreground
-    truth = light_bands(clean, 0)
+    truth = light_bands(clean, DEFAULT)  # as the reference: the noise-free render, same defaults
+    exact = light_bands(clean, 0)
     ids = clean.object_id
     edges = ~fg
     edges[:, 1:] |= ids[:, 1:] != ids[:, :-1]
@@ -122,8 +124,10 @@ def test_noisy_bands_agree_with_the_noise_free_bands(scene):
         bands = light_bands(passes, DEFAULT)
         assert np.mean(bands[fg] == truth[fg]) >= 0.98
         assert np.mean(bands[near_edges] == truth[near_edges]) >= 0.95
+        # against the unsmoothed noise-free light: the smoothing only widens shadow edges a little
+        assert np.mean(bands[fg] == exact[fg]) >= 0.96
         unsmoothed = light_bands(passes, 0)
-        assert np.mean(unsmoothed[fg] == truth[fg]) < 0.97  # the noise is there to remove
+        assert np.mean(unsmoothed[fg] == exact[fg]) < 0.97  # the noise is there to remove
 
 
 def test_small_band_islands_are_rare(scene):
@@ -132,9 +136,8 @@ def test_small_band_islands_are_rare(scene):
     for passes in noisy:
         islands = small_islands(light_bands(passes, DEFAULT), fg) / fg.sum() * 1e4
         before = small_islands(light_bands(passes, 0), fg) / fg.sum() * 1e4
-        # measured: about 8 per 10,000 foreground pixels (from about 150 unsmoothed); the
-        # issue's target is 1: the rest sit along band edges crossing slow gradients
-        assert islands < 10 and islands < before / 10
+        # the measure: at most 1 per 10,000 foreground pixels (measured 0.7-0.9; ~150 unsmoothed)
+        assert islands <= 1.0 and islands < before / 50
 
 
 def test_pixels_next_to_silhouettes_and_contacts_keep_their_own_light():
@@ -168,8 +171,11 @@ def test_no_coloured_speckle_in_the_shadows(scene, band_source):
     clean, noisy = scene
     fg = clean.foreground
     options = dict(outer_lines=False, inner_lines=False, band_source=band_source, antialias=False)
-    truth = hue_of(srgb_decode(toon_core.stylize(clean, "toon", light_smoothing=0, **options)[..., :3]))
+    truth = hue_of(srgb_decode(toon_core.stylize(clean, "toon", **options)[..., :3]))  # same defaults
     for passes in noisy[:1]:
         hue = hue_of(srgb_decode(toon_core.stylize(passes, "toon", **options)[..., :3]))
         close = np.abs(hue - truth).max(axis=-1) <= 0.1 * truth.max(axis=-1)
         assert np.mean(close[fg]) >= 0.99
+        raw = hue_of(srgb_decode(toon_core.stylize(passes, "toon", **{**options, "light_smoothing": 0})[..., :3]))
+        if band_source == "lit_colour":  # the hue of the raw light speckles
+            assert np.mean((np.abs(raw - truth).max(axis=-1) <= 0.1 * truth.max(axis=-1))[fg]) < 0.97

@@ -11,13 +11,14 @@ over pixels *connected* to the centre: a chain of neighbours never broken by
   both large relative to the depth and much larger than the steps on either
   side (a plane has equal steps in inverse depth, however steep),
 - a crease: neighbouring normals turn by more than ``CREASE_COSINE``,
-- a sharp shadow edge: the light's luminance changes by more than a factor
-  ``LIGHT_RATIO`` between neighbours (more than the noise does).
+- optionally, a sharp shadow edge: the light's luminance changes by more than a
+  factor ``shadow_ratio`` between neighbours (more than the noise does).
 
-So light never leaks from one object onto another, over a silhouette, around a
-crease or across a cast shadow's edge.  Each pass is a running sum along the
-axis with the window clipped to the pixel's segment: a fixed cost per pixel
-whatever the radius.  Never wraps around the image borders.
+So light never leaks from one object onto another, over a silhouette or around
+a crease (nor, when asked, across a sharp shadow edge).  Each pass adds shifted
+copies of the light weighted by whether the chain of links holds; a box of
+2r + 1 is made of 3-tap boxes at strides 1, 3, 9, ... where it divides, so a
+15-pixel box costs 3 pairs of taps.  Never wraps around the image borders.
 """
 
 from __future__ import annotations
@@ -35,8 +36,11 @@ DEPTH_STEP = np.float32(0.01)
 DEPTH_STEP_RATIO = np.float32(3.0)
 """... and larger than this many times the smaller of the steps on either side."""
 
-LIGHT_RATIO = np.float32(3.0)
-"""Neighbours whose light differs by more than this factor are on two sides of a shadow edge."""
+SHADOW_RATIO = 6.0
+"""With ``shadow_ratio`` set: neighbours whose light differs by more than this factor (two pixels
+a side) are on two sides of a shadow edge.  Off by default: a hard decision on a continuous
+quantity cuts some rows and columns of a soft shadow edge and not others, which shows as streaks
+and notches; the smoothed edge only widens the penumbra a little."""
 
 
 def connected_neighbours(
@@ -47,6 +51,7 @@ def connected_neighbours(
     *,
     identity: np.ndarray | None = None,
     guide: np.ndarray | None = None,
+    shadow_ratio: float = SHADOW_RATIO,
 ) -> np.ndarray:
     """Whether each pixel and the next one along ``axis`` lie on the same smooth surface.
 
@@ -59,7 +64,7 @@ def connected_neighbours(
     identity : (H, W) labels (object id): different labels are never connected.
     guide : (H, W) non-negative light luminance: where the sum of two pixels on
         one side of a pair and the two on the other differ by more than a factor
-        ``LIGHT_RATIO``, the pair straddles a shadow edge (sums of two, so that
+        ``shadow_ratio``, the pair straddles a shadow edge (sums of two, so that
         one noisy pixel does not cut itself off).
 
     Returns a flat bool array over the pixels in row-major order, of length
@@ -67,7 +72,7 @@ def connected_neighbours(
     Links across the end of a row are False.
     """
     guides = _Guides(foreground, depth, normal, identity)
-    return guides.links(axis, None if guide is None else _flat(guide))
+    return guides.links(axis, None if guide is None else _flat(guide), shadow_ratio)
 
 
 class _Guides:
@@ -80,7 +85,7 @@ class _Guides:
         self.identity = None if identity is None else _flat(identity)
         self.inverse = np.float32(1) / _flat(depth)  # the background's tests do not matter: no links
 
-    def links(self, axis: int, guide: np.ndarray | None) -> np.ndarray:
+    def links(self, axis: int, guide: np.ndarray | None = None, shadow_ratio: float = SHADOW_RATIO) -> np.ndarray:
         step = 1 if axis == 1 else self.width
         fg = self.fg
         linked = fg[:-step] & fg[step:]
@@ -107,7 +112,7 @@ class _Guides:
             pairs = guide[:-step] + guide[step:]  # pairs[i]: pixels i and i + s
             before, after = pairs[:-2 * step], pairs[2 * step:]  # either side of the link i + s
             low = np.minimum(before, after)
-            low *= LIGHT_RATIO
+            low *= np.float32(shadow_ratio)
             linked[step:-step] &= np.maximum(before, after) <= low
         if axis == 1:
             linked[self.width - 1::self.width] = False  # no link from a row's end to the next row
@@ -184,6 +189,7 @@ def smooth_light(
     depth: np.ndarray,
     normal: np.ndarray,
     identity: np.ndarray | None = None,
+    shadow_ratio: float | None = None,
 ) -> np.ndarray:
     """The light averaged over a (2r + 1)^2 box of connected pixels (rows, then columns).
 
@@ -193,6 +199,8 @@ def smooth_light(
         averaged over the same pixels, so hue and brightness stay consistent.
     radius : box half-size in pixels; 0 returns ``light`` unchanged.
     foreground, depth, normal, identity : the guides (see :func:`connected_neighbours`).
+    shadow_ratio : also stop where the light itself jumps by this factor (a sharp shadow
+        edge); None (the default) stops at geometry and objects only.
 
     Returns float32 of the shape of ``light``; background pixels are 0.
     """
@@ -207,23 +215,25 @@ def smooth_light(
         np.fmin(flat, np.float32(1e6), out=flat)  # inf -> a large finite light
         clean.append(np.where(fg, flat, np.float32(0)))
     guides = _Guides(foreground, depth, normal, identity)
-    guide = clean[0] if len(clean) == 1 else _flat(luminance(np.stack(clean, axis=-1)))
-    # the rows' guide: the light summed over 3 pixels down each column, so that a
-    # single bright pixel (a firefly) does not cut itself off, while edges the
-    # rows cross (running down the picture) stay sharp
-    column_sum = guide.copy()
-    if height > 1:
-        column_sum[width:] += guide[:-width]
-        column_sum[:-width] += guide[width:]
-    guide = column_sum
+    guide = None
+    if shadow_ratio is not None:
+        guide = clean[0] if len(clean) == 1 else _flat(luminance(np.stack(clean, axis=-1)))
+        # the rows' guide: the light summed over 3 pixels down each column, so that a single
+        # bright pixel (a firefly) does not cut itself off, while edges the rows cross stay sharp
+        column_sum = guide.copy()
+        if height > 1:
+            column_sum[width:] += guide[:-width]
+            column_sum[:-width] += guide[width:]
+        guide = column_sum
     for axis in (1, 0):  # the second pass is guided by the light the first one smoothed
         step = 1 if axis == 1 else width
-        linked = guides.links(axis, guide)
+        linked = guides.links(axis, guide, shadow_ratio)
         for stride, half in box_stages(radius):  # a box of 2r + 1 as boxes of 3 at growing strides
             weights, inverse_count = linked_box_weights(_strided_links(linked, stride, step), half,
                                                         stride * step, fg.size)
             clean = [linked_box_mean(c, weights, inverse_count, stride * step) for c in clean]
-        guide = clean[0] if len(clean) == 1 else _flat(luminance(np.stack(clean, axis=-1)))
+        if guide is not None:
+            guide = clean[0] if len(clean) == 1 else _flat(luminance(np.stack(clean, axis=-1)))
     if light.ndim == 2:
         return clean[0].reshape(height, width)
     out = np.moveaxis(np.empty((len(clean), height, width), np.float32), 0, -1)
