@@ -1,28 +1,38 @@
 #!/usr/bin/env python3
-"""A contact sheet of stylised renders: one row per scene, one column per style.
+"""Galleries of stylized renders.
 
-    python scripts/make_gallery.py out/ -o out/gallery.png
+    python scripts/make_gallery.py out/ -o out/gallery.png   # contact sheet of scripts/demo.py's output
+    python scripts/make_gallery.py --docs docs/               # the README's gallery, before and after
 
-reads ``out/<scene>/*_<style>.png`` (the middle frame of each scene, as
-``scripts/demo.py`` writes them) and writes the sheet with the scene and style
-names drawn in a small built-in bitmap font (NumPy only, no font files).
+The contact sheet reads ``out/<scene>/*_<style>.png`` (the middle frame of
+each scene, as ``scripts/demo.py`` writes them): one row per scene, one column
+per style, names drawn in a small built-in bitmap font (NumPy only).
+
+``--docs`` renders the sample scenes (blend_files/) at 960x540 with 16 samples
+through scripts/batch_render.py, twice: as the batch renders did before issue 7
+(no light denoising) and as they do now, then writes into the folder:
+
+- ``gallery.png``: every scene in every style, at the defaults;
+- ``before_after_<scene>_<style>.png``: the old look (the old defaults: bands of
+  albedo x light, no light smoothing, one-pixel aliased lines, no object lines,
+  no hysteresis; the light not denoised) beside the new one at 960x540, and
+  below them crops zoomed 4x (silhouette, crease, shadow edge, textured surface).
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from toon_core.io.image_io import read_png, write_image
+
 REPO = Path(__file__).resolve().parent.parent
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from toon_core.io.image_io import read_png, write_image  # noqa: E402
-
-STYLES = ("toon", "debug", "sketch", "pen")
+STYLES = ("toon", "debug", "sketch", "pen", "hatch")
 SCENE_ORDER = ("suzanne", "still_life", "turntable")
 
 # 5x7 capitals, digits and a little punctuation; "#" is ink.
@@ -209,9 +219,145 @@ def make_gallery(folder: Path, output: Path, *, cell_width: int = 240) -> Path:
     if not found:
         raise FileNotFoundError(f"no <scene>/*_<style>.png images under {folder}: run scripts/demo.py first")
     rows = {scene: {style: read_png(path) for style, path in images.items()} for scene, images in found.items()}
-    sheet = contact_sheet(rows, cell_width=cell_width)
+    columns = tuple(style for style in STYLES if any(style in images for images in rows.values()))
+    sheet = contact_sheet(rows, columns=columns, cell_width=cell_width)
     output.parent.mkdir(parents=True, exist_ok=True)
     return write_image(output, sheet)
+
+
+# --------------------------------------------------------------------------
+# The README's gallery: before and after, with crops at 4x
+
+GALLERY_SIZE = (960, 540)
+GALLERY_SAMPLES = 16  # the batch default
+GALLERY_FRAMES = {"turntable": 12}  # the middle frame: the turntable's side view; stills have frame 1
+ZOOM = 4
+CROP = (118, 68)  # source pixels of each crop (472 x 272 zoomed: two side by side in 960)
+
+OLD_DEFAULTS = {
+    "band_source": "lit_colour",  # bands of albedo x light
+    "light_smoothing": 0,  # the old 4-px box blur bled across edges; nothing closer is left
+    "antialias": False,  # one-pixel lines
+    "object_lines": False,
+    "inner_hysteresis": 1.0,  # no hysteresis
+}
+OLD_SKETCH = {"layers": 20, "threshold": 0.15, "outer_lines": False, "inner_lines": False}
+
+# Where the crops look, per scene: label -> (x, y) centre in the 960x540 picture.
+CROPS = {
+    "still_life": {
+        "silhouette": (300, 330),
+        "crease": (190, 420),
+        "shadow edge": (880, 380),
+        "textured surface": (480, 105),
+    },
+    "suzanne": {
+        "silhouette": (225, 240),
+        "crease": (400, 230),
+        "shadow edge": (140, 385),
+        "inner lines": (480, 330),
+    },
+    "turntable": {
+        "silhouette": (200, 265),
+        "crease": (315, 185),
+        "shadow edge": (480, 455),
+        "occlusion": (450, 350),
+    },
+}
+
+
+def old_parameters(style: str):
+    """The style as it was drawn before issue 7 (the parameters that still exist)."""
+    import toon_core
+
+    params = toon_core.PRESETS[style]
+    names = {spec.name for spec in toon_core.parameter_specs(type(params))}
+    changes = {k: v for k, v in OLD_DEFAULTS.items() if k in names}
+    if style == "sketch":
+        changes.update(OLD_SKETCH)
+    return params.replace(**changes)
+
+
+def render_sample_passes(folder: Path, *, scenes=SCENE_ORDER) -> dict[str, dict[str, Path]]:
+    """{scene: {"before": exr, "after": exr}}: each sample scene rendered (or reused from ``folder``).
+
+    before: the light passes not denoised (the batch default before issue 7);
+    after: the batch defaults now.  Through scripts/batch_render.py, in this Python.
+    """
+    found: dict[str, dict[str, Path]] = {}
+    for scene in scenes:
+        blend = REPO / "blend_files" / f"{scene}.blend"
+        frame = GALLERY_FRAMES.get(scene, 1)
+        for kind, extra in (("before", ["--no-denoise-light"]), ("after", [])):
+            target = folder / kind / f"{scene}_{frame:04d}.exr"
+            if not target.exists():
+                command = [sys.executable, str(REPO / "scripts" / "batch_render.py"), str(blend), "--style", "toon",
+                           "--resolution", str(GALLERY_SIZE[0]), str(GALLERY_SIZE[1]), "--samples",
+                           str(GALLERY_SAMPLES), "--frames", str(frame), "--keep-passes", str(folder / kind),
+                           "-o", str(folder / kind / "images" / "frame_####_{style}.png"), *extra]
+                made = subprocess.run(command, capture_output=True, text=True)
+                if made.returncode != 0 or not target.exists():
+                    raise OSError(f"rendering {blend.name} failed:\n{made.stdout}{made.stderr}")
+            found.setdefault(scene, {})[kind] = target
+    return found
+
+
+def zoom(image: np.ndarray, centre: tuple[int, int], *, size=CROP, factor=ZOOM) -> np.ndarray:
+    """The (size) crop of ``image`` around ``centre``, clamped inside, enlarged ``factor`` times (nearest)."""
+    width, height = size
+    x0 = int(np.clip(centre[0] - width // 2, 0, image.shape[1] - width))
+    y0 = int(np.clip(centre[1] - height // 2, 0, image.shape[0] - height))
+    crop = image[y0:y0 + height, x0:x0 + width]
+    return np.repeat(np.repeat(crop, factor, axis=0), factor, axis=1)
+
+
+def before_after_sheet(before: np.ndarray, after: np.ndarray, crops: dict[str, tuple[int, int]],
+                       title: str) -> np.ndarray:
+    """Before (left) and after (right): the whole pictures, and under each its crops zoomed, two a row."""
+    pad, scale = 8, 2
+    text = 7 * scale
+    before, after = over_white(before), over_white(after)
+    height, width = before.shape[:2]
+    tile_width, tile_height = CROP[0] * ZOOM, CROP[1] * ZOOM
+    per_row = max(1, (width + pad) // (tile_width + pad))
+    crop_rows = -(-len(crops) // per_row)
+    column_width = max(width, per_row * (tile_width + pad) - pad)
+    sheet_height = pad + text + pad + text + pad + height + pad + crop_rows * (text + pad + tile_height + pad)
+    sheet = np.ones((sheet_height, pad + 2 * (column_width + pad), 4), np.float32)
+    draw_text(sheet, title, pad, pad, scale=scale)
+    top = pad + text + pad
+    for column, (label, picture) in enumerate((("before", before), ("after", after))):
+        left = pad + column * (column_width + pad)
+        draw_text(sheet, label, left, top, scale=scale)
+        sheet[top + text + pad:top + text + pad + height, left:left + width, :3] = picture
+        for index, (name, centre) in enumerate(crops.items()):
+            row, slot = divmod(index, per_row)
+            x = left + slot * (tile_width + pad)
+            y = top + text + pad + height + pad + row * (text + pad + tile_height + pad)
+            draw_text(sheet, f"{name} {ZOOM}x", x, y, scale=scale)
+            sheet[y + text + pad:y + text + pad + tile_height, x:x + tile_width, :3] = zoom(picture, centre)
+    return np.clip(sheet, 0.0, 1.0)
+
+
+def make_docs(docs: Path, passes_folder: Path, *, styles=STYLES, scenes=SCENE_ORDER) -> list[Path]:
+    """Render the sample scenes (or reuse ``passes_folder``) and write the gallery into ``docs``."""
+    import toon_core
+
+    styles = tuple(style for style in styles if style in toon_core.PRESETS)
+    sources = render_sample_passes(passes_folder, scenes=scenes)
+    docs.mkdir(parents=True, exist_ok=True)
+    written, rows = [], {}
+    for scene, kinds in sources.items():
+        before_passes = toon_core.read_passes(kinds["before"])
+        after_passes = toon_core.read_passes(kinds["after"])
+        after = toon_core.stylize_many(after_passes, {style: style for style in styles})
+        before = toon_core.stylize_many(before_passes, {style: old_parameters(style) for style in styles})
+        rows[scene] = after
+        for style in styles:
+            sheet = before_after_sheet(before[style], after[style], CROPS[scene], f"{scene} {style}")
+            written.append(write_image(docs / f"before_after_{scene}_{style}.png", sheet))
+    written.append(write_image(docs / "gallery.png", contact_sheet(rows, columns=styles)))
+    return written
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -219,7 +365,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("folder", nargs="?", default=str(REPO / "out"), help="demo output folder (default: out/)")
     parser.add_argument("-o", "--output", help="sheet to write (default: FOLDER/gallery.png)")
     parser.add_argument("--cell-width", type=int, default=240, help="width of each picture (default: 240)")
+    parser.add_argument("--docs", metavar="DIR", help="write the before/after gallery into DIR (renders the sample scenes)")
+    parser.add_argument("--passes", metavar="DIR", help="with --docs: keep (and reuse) the rendered passes here")
     args = parser.parse_args(argv)
+    if args.docs:
+        try:
+            if args.passes:
+                paths = make_docs(Path(args.docs), Path(args.passes))
+            else:
+                with tempfile.TemporaryDirectory() as passes:
+                    paths = make_docs(Path(args.docs), Path(passes))
+        except (OSError, ValueError) as error:
+            print(f"make_gallery.py: error: {error}", file=sys.stderr)
+            return 2
+        for path in paths:
+            print(path)
+        return 0
     folder = Path(args.folder)
     output = Path(args.output) if args.output else folder / "gallery.png"
     try:
