@@ -386,23 +386,19 @@ def surface_directions(angle: float):
     ``angle``, +90, +45 degrees on a wall that faces the camera).  Those planes all
     contain the view axis, so on a surface parallel to it (a floor under a level
     camera, a side wall) every direction would draw the same lines; there the
-    crossing directions come from planes of constant depth (lines along the
-    horizon on a floor, following the silhouette near the rim of a round object)
-    and from planes half-way between (diagonals).  Direction 1 is the same
-    everywhere (on a floor: lines towards the vanishing point), so single
-    hatching never mixes two kinds of strokes.
+    second direction comes from planes of constant depth (lines along the
+    horizon on a floor, following the silhouette near the rim of a round object),
+    and the third direction's ink is drawn by those strokes too (widening them):
+    any third family there runs nearly parallel to one of the first two and
+    beats with it.  Direction 1 is the same everywhere (on a floor: lines towards
+    the vanishing point), so single hatching never mixes two kinds of strokes.
     """
     normals = []
     for a in direction_angles(angle):
         n = math.radians(a + 90.0)
         normals.append(np.array([math.cos(n), math.sin(n), 0.0]))
     forward = np.array([0.0, 0.0, 1.0])
-    diagonal = forward + normals[0]
-    return (
-        (normals[0], None),
-        (normals[1], forward),
-        (normals[2], diagonal / np.linalg.norm(diagonal)),
-    )
+    return ((normals[0], None), (normals[1], forward), (normals[2], None))
 
 
 FACING_RANGE = (0.2, 0.45)
@@ -493,17 +489,22 @@ def hatch_ink(
             np.subtract(np.float32(1), ink_i, out=ink_i)
             paper[run] *= ink_i
             continue
-        weight = None if grazing_normal is None or grazing_weight is None else grazing_weight[run]
+        weight = None if number == 0 or grazing_weight is None else grazing_weight[run]
         if weight is not None and not weight.any():
             weight = None
         facing_share = coverage if weight is None else coverage * (np.float32(1) - weight)
         ink_i = _anchored_ink(surface, facing_normal, facing_share, spacing, _sliced(base, run))
         np.subtract(np.float32(1), ink_i, out=ink_i)
         paper[run] *= ink_i
-        if weight is not None:  # the grazing strokes take the rest, where there is some
+        if weight is not None and grazing_normal is not None:  # the grazing strokes take the rest
             chosen = np.flatnonzero(weight)
-            ink_i = _anchored_ink(surface, grazing_normal, coverage[chosen] * weight[chosen], spacing,
-                                  _sliced(base, chosen))
+            share = coverage[chosen] * weight[chosen]
+            third = coverages[2]
+            if number == 1 and third is not None:  # and direction 3's share there (see surface_directions)
+                inside = chosen[chosen < leading[2]]
+                share[:inside.size] = np.float32(1) - (np.float32(1) - share[:inside.size]) * (
+                    np.float32(1) - third[inside] * weight[inside])
+            ink_i = _anchored_ink(surface, grazing_normal, share, spacing, _sliced(base, chosen))
             np.subtract(np.float32(1), ink_i, out=ink_i)
             paper[chosen] *= ink_i
     ink[pixels] = np.float32(1) - paper
