@@ -4,12 +4,13 @@
     python scripts/bench_batch.py [--frames 1-4] [--rounds 2] [--resolution 960 540]
 
 renders frames of ``blend_files/turntable.blend`` through ``bpy`` with the
-batch defaults (scripts/batch_render.py: its samples, no denoising):
+batch defaults (its samples, no denoising):
 
 1. passes only: ``render_passes.render_frame_passes`` per frame, nothing else;
-2. all four styles: ``scripts/batch_render.py --style toon,debug,sketch,pen``
-   (stylising overlapped with the next render, the default);
-3. the same with ``--serial`` (stylise, then render the next frame);
+2. all four styles: the batch command (``blender_addon.batch``, what
+   ``scripts/batch_render.py`` runs) with ``--style toon,debug,sketch,pen``
+   (stylizing overlapped with the next render, the default);
+3. the same with ``--serial`` (stylize, then render the next frame);
 4. Freestyle lines instead of ours: the same passes render with Blender's
    Freestyle line rendering switched on;
 
@@ -28,14 +29,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from blender_addon import batch
+from blender_addon.batch_options import DEFAULT_SAMPLES
+from toon_core.io.frames import parse_frames
+
 REPO = Path(__file__).resolve().parent.parent
-for folder in (REPO, REPO / "scripts"):
-    if str(folder) not in sys.path:
-        sys.path.insert(0, str(folder))
-
-import batch_render  # noqa: E402
-from toon_core.io.frames import parse_frames  # noqa: E402
-
 SCENE = REPO / "blend_files" / "turntable.blend"
 TARGET_OVERHEAD = 15.0
 
@@ -55,10 +53,35 @@ def _cpu() -> float:
     return times.user + times.system
 
 
+@contextlib.contextmanager
+def _blender_quiet():
+    """Blender's own output (printed from C) to /dev/null meanwhile."""
+    terminal = batch.Terminal(quiet=True)
+    terminal.open()
+    try:
+        yield
+    finally:
+        terminal.close()
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """File descriptor 1 onto 2 meanwhile: the batch's lines stay out of our table."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def _open(resolution):
     import bpy
 
-    with batch_render.silenced_stdout():
+    with _blender_quiet():
         bpy.ops.wm.open_mainfile(filepath=str(SCENE))
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = resolution
@@ -86,7 +109,7 @@ def passes_only(frames, resolution, samples, work: Path, *, freestyle: bool = Fa
                     lineset.linestyle = bpy.data.linestyles.new("Ink")
     clock = _Clock()
     for frame in frames:
-        with batch_render.silenced_stdout():
+        with _blender_quiet():
             render_passes.render_frame_passes(scene, work / f"passes_{frame:04d}.exr", frame=frame, samples=samples)
     return clock.per_frame(len(frames))
 
@@ -100,15 +123,15 @@ def with_styles(frames, resolution, samples, work: Path, *, serial: bool) -> flo
         "--resolution", *map(str, resolution), "-o", str(work / "bench_####_{style}.png"),
     ] + (["--serial"] if serial else [])
     clock = _Clock()
-    with contextlib.redirect_stdout(sys.stderr):  # keep our table readable; lines go to stderr
-        status = batch_render.main(argv)
+    with _stdout_to_stderr():  # keep our table readable; the batch's lines go to stderr
+        status = batch.main(argv)
     result = clock.per_frame(len(frames))
     if status != 0:
         raise SystemExit(f"bench_batch: batch_render failed with status {status}")
     return result
 
 
-def stylise_only(exr: Path, repeats: int = 3) -> float:
+def stylize_only(exr: Path, repeats: int = 3) -> float:
     """Seconds to read one frame's passes and make all four styles, no render running."""
     import toon_core
 
@@ -125,8 +148,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", default="1-4", help="frames of turntable.blend (default: 1-4)")
     parser.add_argument("--resolution", type=int, nargs=2, default=(960, 540), metavar=("W", "H"))
-    parser.add_argument("--samples", type=int, default=batch_render.DEFAULT_SAMPLES,
-                        help=f"render samples (default: the batch default, {batch_render.DEFAULT_SAMPLES})")
+    parser.add_argument("--samples", type=int, default=DEFAULT_SAMPLES,
+                        help=f"render samples (default: the batch default, {DEFAULT_SAMPLES})")
     parser.add_argument("--rounds", type=int, default=2, help="repeat every mode this often, order alternating (default: 2)")
     parser.add_argument("--no-freestyle", action="store_true", help="skip the Freestyle run")
     args = parser.parse_args(argv)
@@ -148,7 +171,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_batch_") as tmp:
         work = Path(tmp)
         passes_only(frames[:1], resolution, args.samples, work)  # warm-up: first load and render
-        single = stylise_only(work / f"passes_{frames[0]:04d}.exr")
+        single = stylize_only(work / f"passes_{frames[0]:04d}.exr")
         for round_number in range(args.rounds):
             # Alternate the order so slow drift (other work on the machine) hits every mode alike.
             order = list(modes) if round_number % 2 == 0 else list(modes)[::-1]
@@ -168,7 +191,7 @@ def main(argv=None) -> int:
             f"{overheads[name]:+8.1f} %", f"{100 * (cpu / base_cpu - 1):+8.1f} %")
         print(f"{name:30s}{wall:9.2f}{cells[0]:>10s}{cpu:13.2f}{cells[1]:>10s}")
     print(f"(load average now {os.getloadavg()[0]:.1f}: other work on the machine makes wall-clock figures noisy)")
-    print(f"(stylising one frame alone, all four styles, read + stylise, no render running: {single:.2f} s)")
+    print(f"(stylizing one frame alone, all four styles, read + stylize, no render running: {single:.2f} s)")
     overhead = overheads["all four styles (overlapped)"]
     verdict = "within" if overhead <= TARGET_OVERHEAD else "OVER"
     print(f"all four styles add {overhead:.1f} % to the passes alone: {verdict} the {TARGET_OVERHEAD:.0f} % target")

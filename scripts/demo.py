@@ -4,10 +4,11 @@
     python scripts/demo.py                 # what `make demo` runs
     python scripts/demo.py --update-docs   # also refresh docs/gallery.png (the README's picture)
 
-Each scene of blend_files/ goes through scripts/batch_render.py (a real
-subprocess, as a user would run it): out/<scene>/<scene>_####_<style>.png,
-a few frames of the turntable, one of each still.  Then out/gallery.png, one
-row per scene and one column per style.
+Each scene of blend_files/ goes through the batch render command
+(``blender_addon.batch``, what scripts/batch_render.py runs):
+out/<scene>/<scene>_####_<style>.png, a few frames of the turntable, one of
+each still.  Then scripts/make_gallery.py makes out/gallery.png, one row per
+scene and one column per style.
 """
 
 from __future__ import annotations
@@ -19,14 +20,14 @@ import sys
 import time
 from pathlib import Path
 
+from blender_addon import batch
+
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO / "scripts"))
-
-from make_gallery import SCENE_ORDER, STYLES, make_gallery  # noqa: E402
-
 BLEND_FILES = REPO / "blend_files"
+STYLES = ("toon", "debug", "sketch", "pen")
+SCENE_ORDER = ("suzanne", "still_life", "turntable")
 DOCS_GALLERY = REPO / "docs" / "gallery.png"
-FRAMES = {"turntable": "1-24x6"}  # four frames of the turntable; stills: frame 1
+FRAMES = {"turntable": "1-24x6"}  # four frames of the turntable; a still renders its one frame
 DOCS_LIMIT = 500_000  # bytes: the committed picture stays small
 
 
@@ -41,15 +42,22 @@ def scenes() -> list[Path]:
 def render_scene(blend: Path, out: Path, *, samples: int | None) -> tuple[int, list[Path]]:
     folder = out / blend.stem
     pattern = folder / f"{blend.stem}_####_{{style}}.png"
-    command = [
-        sys.executable, str(REPO / "scripts" / "batch_render.py"), str(blend),
-        "--style", ",".join(STYLES), "--frames", FRAMES.get(blend.stem, "1"), "-o", str(pattern),
-    ]
+    command = ["batch_render.py", str(blend), "--style", ",".join(STYLES), "-o", str(pattern)]
+    if blend.stem in FRAMES:
+        command += ["--frames", FRAMES[blend.stem]]
     if samples is not None:
         command += ["--samples", str(samples)]
-    result = subprocess.run(command, cwd=REPO)
+    status = batch.main(command)
     images = sorted(folder.glob("*.png")) if folder.is_dir() else []
-    return result.returncode, images
+    return status, images
+
+
+def make_gallery(out: Path) -> Path | None:
+    """scripts/make_gallery.py on ``out``: the contact sheet's path, or None if it failed."""
+    sheet = out / "gallery.png"
+    made = subprocess.run([sys.executable, str(REPO / "scripts" / "make_gallery.py"), str(out), "-o", str(sheet)],
+                          stdout=subprocess.DEVNULL)
+    return sheet if made.returncode == 0 and sheet.is_file() else None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,11 +77,15 @@ def main(argv: list[str] | None = None) -> int:
         written[blend.stem] = images
         if status != 0:
             failed.append(blend.stem)
-    gallery = make_gallery(out, out / "gallery.png")
+    gallery = make_gallery(out)
     print(f"\nRendered in {time.perf_counter() - started:.0f} s:")
     for scene, images in written.items():
         folder = out / scene
         print(f"  {folder}/  {len(images)} images ({', '.join(p.name for p in images[:4])}{', ...' if len(images) > 4 else ''})")
+    if gallery is None:
+        print("demo.py: the contact sheet could not be made (see scripts/make_gallery.py's error above)",
+              file=sys.stderr)
+        return 1
     print(f"  contact sheet: {gallery}")
     if args.update_docs:
         DOCS_GALLERY.parent.mkdir(exist_ok=True)

@@ -1,13 +1,14 @@
 """Fixtures for the Blender tier: real renders through the ``bpy`` module.
 
-Where ``bpy`` cannot be imported (a plain Python without the Blender wheel)
-the test files here are not imported: each shows up as one skipped test.
+``blender_addon`` is imported from the checkout (pyproject's pytest
+``pythonpath``, or the editable install).  Where ``bpy`` cannot be imported
+(a plain Python without the Blender wheel) the test files here are not
+imported: each shows up as one skipped test.
 """
 
 from __future__ import annotations
 
 import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,9 +18,6 @@ BLEND_FILES = ROOT / "blend_files"
 
 HAVE_BPY = importlib.util.find_spec("bpy") is not None
 NO_BPY = "bpy is not importable in this Python (pip install bpy, or use .venv-blender45)"
-if HAVE_BPY and str(ROOT) not in sys.path:
-    # ``from blender_addon import render_passes`` works from a checkout.
-    sys.path.insert(0, str(ROOT))
 
 
 class _SkippedModule(pytest.File):

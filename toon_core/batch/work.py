@@ -29,6 +29,9 @@ class StylizeWork:
     bit_depth : PNG bits per channel (8 or 16).
     max_pixels : largest decoded size accepted, in pixels x channels (checked
         from the header before anything is allocated).
+    supersample : N > 1 for passes rendered at N x the output size: stylized
+        there with widths in pixels scaled by N, then filtered down
+        (:mod:`toon_core.styles.resample`).
 
     Returns a FrameResult (``timings={"stylize": seconds}``).  A frame's images
     are written all together or not at all: if one output fails, the ones
@@ -43,6 +46,7 @@ class StylizeWork:
     normal_space: str = "world"
     bit_depth: int = 8
     max_pixels: int = DEFAULT_MAX_PIXELS
+    supersample: int = 1
 
     def __call__(self, job: FrameJob) -> FrameResult:
         from ..io.exr import read_passes
@@ -52,7 +56,14 @@ class StylizeWork:
         started = time.perf_counter()
         passes = read_passes(job.source, layer=self.layer, pass_map=dict(self.pass_map) if self.pass_map else None,
                              normal_space=self.normal_space, max_pixels=self.max_pixels)
-        images = stylize_many(passes, {style: self.styles[style] for style in job.outputs})
+        if self.supersample > 1:
+            from ..styles.resample import downsample, supersampled_params
+
+            wanted = {style: supersampled_params(self.styles[style], self.supersample) for style in job.outputs}
+            images = {style: downsample(image, self.supersample)
+                      for style, image in stylize_many(passes, wanted).items()}
+        else:
+            images = stylize_many(passes, {style: self.styles[style] for style in job.outputs})
         written = []
         try:
             for style, path in job.outputs.items():
