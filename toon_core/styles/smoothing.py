@@ -152,17 +152,16 @@ def linked_box_weights(linked: np.ndarray, radius: int, step: int, size: int):
     """
     reach = linked
     weights = []
-    count = np.ones(size, np.float32)
+    count = np.ones(size, np.uint8 if 2 * radius + 1 < 256 else np.uint16)
     for k in range(1, radius + 1):
         if k > 1:
             if reach.size <= step:
                 break
             reach = reach[:-step] & linked[(k - 1) * step:]
-        weight = reach.astype(np.float32)
-        weights.append(weight)
-        count[:weight.size] += weight  # i gains i + k s
-        count[k * step:] += weight  # i + k s gains i
-    return weights, np.divide(np.float32(1), count, out=count)
+        weights.append(reach.astype(np.float32))
+        count[:reach.size] += reach  # i gains i + k s
+        count[k * step:] += reach  # i + k s gains i
+    return weights, np.float32(1) / count
 
 
 def linked_box_mean(values: np.ndarray, weights: list[np.ndarray], inverse_count: np.ndarray,
