@@ -75,12 +75,15 @@ class Shading:
         self.passes = passes
         self.mode = mode
         self.light_smoothing = light_smoothing if mode == "scene" else 0
+        emission = passes.emission
+        # most frames (or strips of them) emit nothing: then skip the emission's arithmetic
+        self.emission = emission if emission is not None and np.any(emission > 0) else None
 
     @cached_property
     def surface(self) -> np.ndarray:
-        if self.passes.emission is None:
+        if self.emission is None:
             return self.passes.albedo
-        return self.passes.albedo + np.fmax(self.passes.emission, np.float32(0))
+        return self.passes.albedo + np.fmax(self.emission, np.float32(0))
 
     @cached_property
     def surface_luminance(self) -> np.ndarray:
@@ -98,7 +101,7 @@ class Shading:
     @cached_property
     def light_level(self) -> np.ndarray:
         level = self._diffuse_level
-        if self.passes.emission is None:
+        if self.emission is None:
             return level
         # emission is light the surface makes itself: full light for its share of the colour
         diffuse = luminance(self.passes.albedo)
@@ -124,8 +127,8 @@ class Shading:
             colour = albedo * self._diffuse_level[..., None]
         else:
             colour = albedo.copy()
-        if self.passes.emission is not None:
-            colour += np.fmax(self.passes.emission, np.float32(0))
+        if self.emission is not None:
+            colour += np.fmax(self.emission, np.float32(0))
         return colour
 
     @cached_property
