@@ -53,77 +53,93 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
         in pixels from the midpoint towards the marked pixel (the midpoint
         when both pixels of a pair are marked).
     smooth : straighten the staircase of whole-pixel crossings first (see
-        :func:`_smoothed_offsets`); the result then depends on crossings up to
+        :func:`_smooth`); the result then depends on crossings up to
         ``SMOOTHING_REACH`` pixels away.
     positions : optional ``{axis: pair image}``, where each crossing lies, in
         pixels from the pair's midpoint towards its second pixel (e.g. from
         :func:`silhouette_positions`); ``centre``'s shift towards the mark is added.
     """
-    height, width = shape
     distance = np.full(shape, np.inf, np.float32)
-    if height < 2 or width < 2:  # no cells: the marked pixels themselves
-        distance[nb.mark_pairs(shape, pairs)] = 0
-        return distance
-    crossing, offset = {}, {}
+    index, near = _distances(shape, pairs, within=within, centre=centre, smooth=smooth, positions=positions)
+    np.minimum.at(distance.reshape(-1), index, near)
+    return distance
+
+
+def _crossings(shape, pairs, centre, positions):
+    """The crossing pairs as lists: axis, row and column of the pair, offset towards its second pixel."""
+    toward = np.float32(_TOWARD_MARK[centre] if isinstance(centre, str) else float(centre))
+    axes, rows, cols, offsets = [], [], [], []
     for axis in nb.AXES:
         mark_a, mark_b = pairs[axis]
-        crossing[axis] = mark_a | mark_b
-        toward = _TOWARD_MARK[centre] if isinstance(centre, str) else float(centre)
-        offset[axis] = None
-        if toward:
-            offset[axis] = (mark_b.astype(np.float32) - mark_a.astype(np.float32)) * np.float32(toward)
+        flat = np.flatnonzero(mark_a | mark_b)  # (much faster than np.nonzero in 2-D)
+        i, j = np.divmod(flat, mark_a.shape[1])
+        t = (mark_b.reshape(-1)[flat].astype(np.float32) - mark_a.reshape(-1)[flat].astype(np.float32)) * toward
         if positions is not None:
-            at = np.clip(positions[axis], np.float32(-0.5), np.float32(0.5))
-            offset[axis] = at if offset[axis] is None else np.clip(at + offset[axis], -0.5, 0.5)
-    across, down = crossing[1], crossing[0]  # (H, W-1) and (H-1, W)
-    # cell (i, j) has corners (i, j) .. (i+1, j+1); its four sides:
-    sides = (across[:-1, :], across[1:, :], down[:, :-1], down[:, 1:])  # top, bottom, left, right
-    any_side = sides[0] | sides[1] | sides[2] | sides[3]
-    ci, cj = np.nonzero(any_side)
-    if ci.size == 0:
-        return distance
-    present = [side[ci, cj] for side in sides]
+            t += np.clip(positions[axis].reshape(-1)[flat], np.float32(-0.5), np.float32(0.5))
+        axes.append(np.full(i.size, axis, np.int8))
+        rows.append(i)
+        cols.append(j)
+        offsets.append(np.clip(t, np.float32(-0.5), np.float32(0.5)))
+    return np.concatenate(axes), np.concatenate(rows), np.concatenate(cols), np.concatenate(offsets)
+
+
+def _cells(shape, axis, rows, cols):
+    """The cells (2x2 pixel centres) that crossings lie on, and which crossing is on each side.
+
+    Returns (cell_rows, cell_cols, side_crossing) with side_crossing (cells, 4) the
+    index of the crossing on the top, bottom, left and right side, or -1.
+    """
+    height, width = shape
+    across = axis == 1
+    # a crossing along axis 1 at (i, j) is the top of cell (i, j) and the bottom of cell (i - 1, j);
+    # along axis 0 at (i, j), the left of cell (i, j) and the right of cell (i, j - 1)
+    cell_i = np.concatenate([rows, np.where(across, rows - 1, rows)])
+    cell_j = np.concatenate([cols, np.where(across, cols, cols - 1)])
+    side = np.concatenate([np.where(across, 0, 2), np.where(across, 1, 3)]).astype(np.int8)
+    crossing = np.concatenate([np.arange(rows.size), np.arange(rows.size)])
+    ok = (cell_i >= 0) & (cell_i < height - 1) & (cell_j >= 0) & (cell_j < width - 1)
+    key = cell_i[ok] * (width - 1) + cell_j[ok]
+    cells, inverse = np.unique(key, return_inverse=True)
+    side_crossing = np.full((cells.size, 4), -1, np.int64)
+    side_crossing[inverse, side[ok]] = crossing[ok]
+    return cells // (width - 1), cells % (width - 1), side_crossing
+
+
+def _distances(shape, pairs, *, within, centre, smooth, positions):
+    """Flat pixel indices and their distances to the line (several per pixel; take the least)."""
+    height, width = shape
+    empty = np.zeros(0, np.int64), np.zeros(0, np.float32)
+    if height < 2 or width < 2:  # no cells: the marked pixels themselves
+        marked = np.flatnonzero(nb.mark_pairs(shape, pairs))
+        return marked, np.zeros(marked.size, np.float32)
+    axis, rows, cols, t = _crossings(shape, pairs, centre, positions)
+    if rows.size == 0:
+        return empty
+    ci, cj, side_crossing = _cells(shape, axis, rows, cols)
+    present = side_crossing >= 0
+    count = present.sum(axis=1)
     if smooth:
-        offset = _smoothed_offsets(crossing, offset, ci, cj, present)
+        t = _smooth(axis, rows, cols, t, side_crossing, count)
     half = np.float32(0.5)
-
-    def shift(axis, rows, cols):
-        if offset[axis] is None:
-            return np.full(rows.shape, half, np.float32)
-        return half + offset[axis][rows, cols]
-
-    # the crossing points of each cell's sides, (row, col) relative to its first corner
-    zero, one = np.zeros(ci.shape, np.float32), np.ones(ci.shape, np.float32)
-    points = (
-        (zero, shift(1, ci, cj)),  # top
-        (one, shift(1, ci + 1, cj)),  # bottom
-        (shift(0, ci, cj), zero),  # left
-        (shift(0, ci, cj + 1), one),  # right
-    )
-    count = present[0].astype(np.int8) + present[1] + present[2] + present[3]
+    # each side's crossing point, (row, col) relative to the cell's first corner
+    safe = np.where(present, side_crossing, 0)
+    along = half + t[safe]  # (cells, 4)
+    point_y = np.stack([np.zeros_like(along[:, 0]), np.ones_like(along[:, 0]), along[:, 2], along[:, 3]], 1)
+    point_x = np.stack([along[:, 0], along[:, 1], np.zeros_like(along[:, 0]), np.ones_like(along[:, 0])], 1)
     segments = []  # (cells, start_y, start_x, end_y, end_x)
-    two = count == 2
-    if two.any():  # one segment between the two points
-        first_y, first_x = np.empty((2, int(two.sum())), np.float32)
-        second_y, second_x = np.empty((2, first_y.size), np.float32)
-        seen = np.zeros(first_y.size, bool)
-        for side in range(4):
-            here = present[side][two]
-            take_first = here & ~seen
-            take_second = here & seen
-            py, px = points[side][0][two], points[side][1][two]
-            first_y[take_first], first_x[take_first] = py[take_first], px[take_first]
-            second_y[take_second], second_x[take_second] = py[take_second], px[take_second]
-            seen |= here
-        segments.append((np.flatnonzero(two), first_y, first_x, second_y, second_x))
+    two = np.flatnonzero(count == 2)
+    if two.size:  # one segment between the two points
+        order = np.argsort(~present[two], axis=1, kind="stable")[:, :2]
+        first, second = order[:, 0], order[:, 1]
+        segments.append((two, point_y[two, first], point_x[two, first], point_y[two, second], point_x[two, second]))
     for side in range(4):  # one, three or four points: a segment from each to the cell's centre
-        cells = np.flatnonzero(present[side] & ~two)
+        cells = np.flatnonzero(present[:, side] & (count != 2))
         if cells.size:
-            centre_yx = np.full(cells.size, half, np.float32)
-            segments.append((cells, points[side][0][cells], points[side][1][cells], centre_yx, centre_yx))
+            middle = np.full(cells.size, half, np.float32)
+            segments.append((cells, point_y[cells, side], point_x[cells, side], middle, middle))
     r = max(int(np.ceil(within)) - 1, 0)  # probes farther from the cell are >= within away
-    flat = distance.reshape(-1)
     limit = np.float32(within) ** 2
+    indices, distances = [], []
     for dy in range(-r, r + 2):
         for dx in range(-r, r + 2):
             nearest = np.full(ci.size, np.inf, np.float32)
@@ -131,16 +147,15 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
                 vy, vx = ey - sy, ex - sx
                 ry, rx = np.float32(dy) - sy, np.float32(dx) - sx
                 length2 = np.maximum(vy * vy + vx * vx, np.float32(1e-12))
-                t = np.clip((ry * vy + rx * vx) / length2, np.float32(0), np.float32(1))
-                ry -= t * vy
-                rx -= t * vx
-                d2 = ry * ry + rx * rx
-                nearest[cells] = np.minimum(nearest[cells], d2)  # cells are unique within a group
-            rows, cols = ci + dy, cj + dx
-            keep = (nearest < limit) & (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-            index = rows[keep] * width + cols[keep]  # unique: one pixel per cell at this offset
-            flat[index] = np.minimum(flat[index], np.sqrt(nearest[keep]))
-    return distance
+                f = np.clip((ry * vy + rx * vx) / length2, np.float32(0), np.float32(1))
+                ry -= f * vy
+                rx -= f * vx
+                nearest[cells] = np.minimum(nearest[cells], ry * ry + rx * rx)  # cells unique within a group
+            py, px = ci + dy, cj + dx
+            keep = (nearest < limit) & (py >= 0) & (py < height) & (px >= 0) & (px < width)
+            indices.append(py[keep] * width + px[keep])
+            distances.append(np.sqrt(nearest[keep]))
+    return np.concatenate(indices), np.concatenate(distances)
 
 
 SMOOTHING_ROUNDS = 4
@@ -152,7 +167,7 @@ SMOOTHING_REACH = 2 * SMOOTHING_ROUNDS
 _LAMBDA, _MU = np.float32(0.5), np.float32(-0.53)
 
 
-def _smoothed_offsets(crossing: dict, offset: dict, ci, cj, present) -> dict:
+def _smooth(axis, rows, cols, t, side_crossing, count):
     """Crossing points moved along their pairs towards the line through their neighbours.
 
     Whole-pixel data puts a line's crossings on a staircase: along a shallow
@@ -161,53 +176,37 @@ def _smoothed_offsets(crossing: dict, offset: dict, ci, cj, present) -> dict:
     neighbour each) moves, along the segment between its pair's two pixel
     centres, towards where the chord between its neighbours crosses that
     segment; Taubin's alternating steps (lambda, mu) keep curves from
-    shrinking.  Ends and junctions stay.  Returns offset images like ``offset``
-    (distance from each pair's midpoint, in pixels, positive towards the
-    pair's second pixel).
+    shrinking.  Ends and junctions stay.  Returns the new offsets (pixels
+    from each pair's midpoint towards its second pixel, within +-0.5).
     """
-    rows0, width0 = crossing[0].shape
-    rows1, width1 = crossing[1].shape
-    n0 = rows0 * width0
-    keys = np.concatenate([np.flatnonzero(crossing[0]), n0 + np.flatnonzero(crossing[1])])
-    count = present[0].astype(np.int8) + present[1] + present[2] + present[3]
-    side_keys = (  # the key of each cell side's pair: top, bottom (axis 1), left, right (axis 0)
-        n0 + ci * width1 + cj, n0 + (ci + 1) * width1 + cj, ci * width0 + cj, ci * width0 + cj + 1)
-    vertex = [np.searchsorted(keys, k) for k in side_keys]  # valid where present
-    fixed = np.zeros(keys.size, bool)
     two = count == 2
-    for side in range(4):
-        fixed[vertex[side][present[side] & ~two]] = True  # ends and junctions
-    first = np.full(int(two.sum()), -1, np.int64)
-    second = first.copy()
-    for side in range(4):
-        here = present[side][two]
-        v = vertex[side][two]
-        unset = here & (first < 0)
-        first[unset] = v[unset]
-        second[here & ~unset] = v[here & ~unset]
+    fixed = np.zeros(t.size, bool)
+    fixed[side_crossing[~two][side_crossing[~two] >= 0]] = True  # ends and junctions
+    linked = side_crossing[two]
+    order = np.argsort(linked < 0, axis=1, kind="stable")[:, :2]
+    first = np.take_along_axis(linked, order[:, :1], 1)[:, 0]
+    second = np.take_along_axis(linked, order[:, 1:2], 1)[:, 0]
     ends = np.concatenate([first, second])
     others = np.concatenate([second, first])
-    order = np.argsort(ends, kind="stable")
-    ends, others = ends[order], others[order]
-    degree = np.bincount(ends, minlength=keys.size)
+    by_end = np.argsort(ends, kind="stable")
+    ends, others = ends[by_end], others[by_end]
+    degree = np.bincount(ends, minlength=t.size)
     movable = np.flatnonzero((degree == 2) & ~fixed)
+    if movable.size == 0:
+        return t
     start = np.searchsorted(ends, movable)
     left, right = others[start], others[start + 1]
-    is_down = keys < n0  # axis-0 pairs: the point moves in y
-    flat0, flat1 = keys, keys - n0
+    down = axis == 0  # axis-0 pairs: the point moves in y
     # twice each pair's midpoint, in whole numbers, so that differences are exact wherever the strip is
-    y2 = np.where(is_down, (flat0 // width0) * 2 + 1, (flat1 // max(width1, 1)) * 2)
-    x2 = np.where(is_down, (flat0 % width0) * 2, (flat1 % max(width1, 1)) * 2 + 1)
-    t = np.zeros(keys.size, np.float32)
-    for axis, mask in ((0, is_down), (1, ~is_down)):
-        if offset[axis] is not None:
-            t[mask] = offset[axis].reshape(-1)[(flat0 if axis == 0 else flat1)[mask]]
-    down_m = is_down[movable]
+    y2 = np.where(down, rows * 2 + 1, rows * 2)
+    x2 = np.where(down, cols * 2, cols * 2 + 1)
+    down_m = down[movable]
     half = np.float32(0.5)
+    t = t.copy()
 
     def relative(other):  # (free, fixed) coordinates of neighbours, relative to each movable point's midpoint
-        dy = (y2[other] - y2[movable]).astype(np.float32) * half + np.where(is_down[other], t[other], 0)
-        dx = (x2[other] - x2[movable]).astype(np.float32) * half + np.where(is_down[other], 0, t[other])
+        dy = (y2[other] - y2[movable]).astype(np.float32) * half + np.where(down[other], t[other], 0)
+        dx = (x2[other] - x2[movable]).astype(np.float32) * half + np.where(down[other], 0, t[other])
         return np.where(down_m, dy, dx), np.where(down_m, dx, dy)
 
     for _ in range(SMOOTHING_ROUNDS):
@@ -220,12 +219,7 @@ def _smoothed_offsets(crossing: dict, offset: dict, ci, cj, present) -> dict:
             target = lu + np.clip(fraction, 0, 1) * (ru - lu)  # where the chord crosses the point's pair
             moved = t[movable]
             t[movable] = np.clip(moved + step * (target - moved), -half, half)
-    smoothed = {}
-    for axis, mask in ((0, is_down), (1, ~is_down)):
-        image = np.zeros(crossing[axis].shape, np.float32)
-        image.reshape(-1)[(flat0 if axis == 0 else flat1)[mask]] = t[mask]
-        smoothed[axis] = image
-    return smoothed
+    return t
 
 
 def coverage_of_distance(distance: np.ndarray, width: float) -> np.ndarray:
@@ -237,9 +231,10 @@ def coverage_of_distance(distance: np.ndarray, width: float) -> np.ndarray:
 def line_coverage(shape: tuple[int, int], pairs: dict, width: float, *, centre: str = "edge",
                   positions: dict | None = None) -> np.ndarray:
     """(H, W) float32 coverage in [0, 1] of the line the marked pairs cross, ``width`` pixels wide."""
-    distance = edge_distance(shape, pairs, within=width / 2 + 0.5, centre=centre, positions=positions)
-    return coverage_of_distance(distance, width)
-
+    index, near = _distances(shape, pairs, within=width / 2 + 0.5, centre=centre, smooth=True, positions=positions)
+    cover = np.zeros(shape, np.float32)
+    np.maximum.at(cover.reshape(-1), index, coverage_of_distance(near, width))
+    return cover
 
 
 def foreground_coverage(foreground: np.ndarray) -> np.ndarray:
@@ -253,10 +248,15 @@ def foreground_coverage(foreground: np.ndarray) -> np.ndarray:
     for axis in nb.AXES:
         a, b = nb.first(foreground, axis), nb.second(foreground, axis)
         pairs[axis] = (a ^ b, np.zeros_like(a))
-    distance = edge_distance(foreground.shape, pairs, within=0.5, centre="midpoint")
-    signed = np.where(foreground, distance, -distance)
-    signed += np.float32(0.5)
-    return np.clip(signed, np.float32(0), np.float32(1), out=signed)
+    index, near = _distances(foreground.shape, pairs, within=0.5, centre="midpoint", smooth=True, positions=None)
+    distance = np.full(foreground.shape, np.inf, np.float32).reshape(-1)
+    np.minimum.at(distance, index, near)
+    nearest = distance[index]  # every entry of a pixel now carries its least distance
+    inside = foreground.reshape(-1)[index]
+    cover = foreground.astype(np.float32)
+    half = np.float32(0.5)
+    cover.reshape(-1)[index] = np.clip(np.where(inside, half + nearest, half - nearest), 0, 1)
+    return cover
 
 
 def silhouette_positions(foreground: np.ndarray, alpha: np.ndarray) -> dict:

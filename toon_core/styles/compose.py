@@ -63,7 +63,7 @@ def lines_over_colour(
     darkened = not debug and bool(inner.any())
     if darkened:
         lines |= inner > 0
-    ys, xs = np.nonzero(((a > 0) & (a < 1)) | lines)  # where anything is partly covered
+    ys, xs = np.divmod(np.flatnonzero(((a > 0) & (a < 1)) | lines), a.shape[1])  # where anything is partly covered
     colour = rgb[ys, xs]  # (n, 3)
     if darkened:
         colour *= (np.float32(1) - inner[ys, xs].astype(np.float32) * np.float32(1 - inner_darkness))[:, None]
@@ -82,7 +82,7 @@ def lines_over_colour(
 def _extend_colour(rgb: np.ndarray, fill: np.ndarray) -> None:
     """Give partly covered background pixels (0 < fill < 0.5) the colour of a foreground 4-neighbour."""
     height, width = fill.shape
-    ys, xs = np.nonzero((fill > 0) & (fill < 0.5))
+    ys, xs = np.divmod(np.flatnonzero((fill > 0) & (fill < 0.5)), width)
     if ys.size == 0:
         return
     todo = np.ones(ys.size, bool)
