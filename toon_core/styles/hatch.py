@@ -9,9 +9,9 @@ Tone
     The target ink coverage is ``MAX_INK * (1 - I / white_threshold)`` for a
     display intensity I below the threshold, 0 at or above it.  Crossing strokes
     cover ``1 - prod(1 - c_i)`` of the paper, so the coverage is split between
-    directions as optical density (``-ln(1 - c)``), which adds: direction 1 takes
-    all of it down to the first cross level, then shares what is added below it
-    (:func:`direction_coverages`).  Each stroke's width is its coverage times the
+    directions to make that union exact: direction 1 takes all of it down to the
+    first cross level, then widens more slowly while the next directions take the
+    rest (:func:`direction_coverages`).  Each stroke's width is its coverage times the
     local stroke period, drawn with a box filter across the stroke, so a flat
     patch's mean ink is the target whatever the angle or spacing.
 
@@ -23,7 +23,10 @@ Strokes anchored to surfaces (``anchor="surface"`` with the camera known)
     planes fixed in the world.  So they are seamless over any geometry (no
     per-normal projection seams), at ``angle`` on screen on surfaces facing the
     camera, and they stay on the surfaces when the camera translates (pan, truck,
-    crane, dolly): only the camera's rotation orients ``d``.
+    crane, dolly): only the camera's rotation orients ``d``.  Those planes all
+    contain the view axis, so on surfaces parallel to it (a floor under a level
+    camera) the crossing directions come from planes of constant depth instead
+    (:func:`surface_directions`), blended by how much the surface faces the camera.
     To keep the on-screen spacing near ``spacing`` px at every depth, the world
     period is chosen per pixel among powers of two (levels) from the stroke
     coordinate's screen gradient; between two levels the lines of the finer level
@@ -37,7 +40,9 @@ Strokes anchored to surfaces (``anchor="surface"`` with the camera known)
 Strokes in screen space (``anchor="screen"`` or no camera)
     The stroke coordinate is the pixel position itself: ``spacing`` px apart.
 
-All arrays (h, w) float32 unless stated; nothing here is modified in place.
+Everything per stroke runs only on the pixels that get ink, ordered darkest
+first, so the second and third directions work on leading runs of them.
+All arrays (h, w) float32 unless stated; inputs are never modified.
 """
 
 from __future__ import annotations
