@@ -85,29 +85,42 @@ class _Guides:
         self.identity = None if identity is None else _flat(identity)
         self.inverse = np.float32(1) / _flat(depth)  # the background's tests do not matter: no links
 
+    def spare(self) -> np.ndarray:
+        """A float32 scratch array of the image's size (the same one each time)."""
+        if not hasattr(self, "_spare"):
+            self._spare = np.empty(self.fg.size, np.float32)
+        return self._spare
+
     def links(self, axis: int, guide: np.ndarray | None = None, shadow_ratio: float = SHADOW_RATIO) -> np.ndarray:
         step = 1 if axis == 1 else self.width
+        n = self.fg.size - step
+        if not hasattr(self, "_work"):  # scratch space for both axes, allocated once
+            self._work = [np.empty(self.fg.size, np.float32) for _ in range(3)]
+            self._test = np.empty(self.fg.size, bool)
+        cosine, term, limit = (w[:n] for w in self._work)
+        test = self._test[:n]
         fg = self.fg
-        linked = fg[:-step] & fg[step:]
+        linked = np.logical_and(fg[:-step], fg[step:])
         if self.identity is not None:
-            linked &= self.identity[:-step] == self.identity[step:]
-        cosine = None
-        for n in self.normal:
-            term = n[:-step] * n[step:]
-            cosine = term if cosine is None else np.add(cosine, term, out=cosine)
-        linked &= cosine >= CREASE_COSINE
+            np.equal(self.identity[:-step], self.identity[step:], out=test)
+            linked &= test
+        first, second, third = self.normal
+        np.multiply(first[:-step], first[step:], out=cosine)
+        cosine += np.multiply(second[:-step], second[step:], out=term)
+        cosine += np.multiply(third[:-step], third[step:], out=term)
+        linked &= np.greater_equal(cosine, CREASE_COSINE, out=test)
         inverse = self.inverse
         jump = np.subtract(inverse[step:], inverse[:-step], out=cosine)
         np.abs(jump, out=jump)
         # a discontinuity: a step in inverse depth larger than DEPTH_STEP of the inverse depth and
         # than DEPTH_STEP_RATIO times the steps just before and after (a plane has them equal)
-        limit = np.maximum(inverse[:-step], inverse[step:])
+        np.maximum(inverse[:-step], inverse[step:], out=limit)
         limit *= DEPTH_STEP
-        if jump.size > 2 * step:
-            around = np.minimum(jump[:-2 * step], jump[2 * step:])
+        if n > 2 * step:
+            around = np.minimum(jump[:-2 * step], jump[2 * step:], out=term[:n - 2 * step])
             around *= DEPTH_STEP_RATIO
             np.maximum(limit[step:-step], around, out=limit[step:-step])
-        linked &= jump <= limit
+        linked &= np.less_equal(jump, limit, out=test)
         if guide is not None and jump.size > 2 * step:
             pairs = guide[:-step] + guide[step:]  # pairs[i]: pixels i and i + s
             before, after = pairs[:-2 * step], pairs[2 * step:]  # either side of the link i + s
@@ -165,10 +178,13 @@ def linked_box_weights(linked: np.ndarray, radius: int, step: int, size: int):
 
 
 def linked_box_mean(values: np.ndarray, weights: list[np.ndarray], inverse_count: np.ndarray,
-                    step: int) -> np.ndarray:
-    """Flat mean of flat ``values`` over each pixel's window of linked pixels."""
-    total = values.copy()
-    work = np.empty_like(values)
+                    step: int, *, out: np.ndarray | None = None, work: np.ndarray | None = None) -> np.ndarray:
+    """Flat mean of flat ``values`` over each pixel's window of linked pixels.
+
+    ``out`` (not ``values``) and ``work`` are optional scratch arrays of the same size.
+    """
+    total = np.copyto(out, values) or out if out is not None else values.copy()
+    work = np.empty_like(values) if work is None else work
     for k, weight in enumerate(weights, start=1):
         n = weight.size
         part = work[:n]
@@ -230,7 +246,8 @@ def smooth_light(
         for stride, half in box_stages(radius):  # a box of 2r + 1 as boxes of 3 at growing strides
             weights, inverse_count = linked_box_weights(_strided_links(linked, stride, step), half,
                                                         stride * step, fg.size)
-            clean = [linked_box_mean(c, weights, inverse_count, stride * step) for c in clean]
+            clean = [linked_box_mean(c, weights, inverse_count, stride * step, work=guides.spare())
+                     for c in clean]
         if guide is not None:
             guide = clean[0] if len(clean) == 1 else _flat(luminance(np.stack(clean, axis=-1)))
     if light.ndim == 2:
