@@ -21,7 +21,7 @@ def band_index(intensity: np.ndarray, layers: int) -> np.ndarray:
 
 
 def band_index_of_luminance(luminance_linear: np.ndarray, layers: int) -> np.ndarray:
-    """The same bands as ``band_index(srgb_encode(luminance_linear))``, without encoding.
+    """The same bands as ``band_index(srgb_encode(luminance_linear))``, without encoding (any int dtype).
 
     Band k starts where the display intensity reaches k/N, that is where the linear
     luminance reaches decode(k/N): for a few bands, counting the edges passed is
@@ -30,7 +30,7 @@ def band_index_of_luminance(luminance_linear: np.ndarray, layers: int) -> np.nda
     if layers > 16:
         return band_index(srgb_encode(luminance_linear), layers)
     edges = srgb_decode(np.arange(1, layers, dtype=np.float32) / np.float32(layers))
-    bands = np.zeros(luminance_linear.shape, np.intp)
+    bands = np.zeros(luminance_linear.shape, np.uint8)  # small ints add fast
     for edge in edges:
         bands += luminance_linear >= edge
     return bands
@@ -80,13 +80,13 @@ def band_colour(
         raise ValueError(f"scale must be 'light' or 'intensity', got {scale!r}")
     brightest = np.fmax(base[..., 0], base[..., 1])
     np.fmax(brightest, base[..., 2], out=brightest)
-    brightest *= factor
     # the top band of a saturated colour: the largest channel at 1, the hue kept
-    factor /= np.fmax(brightest, np.float32(1), out=brightest)
+    with np.errstate(divide="ignore"):  # a black base: 1/0 = inf, no limit
+        np.fmin(factor, np.divide(np.float32(1), brightest, out=brightest), out=factor)
     channel, work, spare = (np.empty_like(factor) for _ in range(3))  # reused for every channel
     for c in range(3):
         np.multiply(base[..., c], factor, out=channel)
-        np.fmin(channel, np.float32(1), out=channel)  # rounding only
+        np.fmin(channel, np.float32(1), out=channel)  # rounding only (fmin, fmax: NaN becomes 1)
         np.fmax(channel, np.float32(0), out=channel)
         encode_in_place(channel, work, spare, out=out[..., c])
     return out
@@ -161,4 +161,6 @@ def draw(work, params: ToonParams, out: np.ndarray) -> None:
                        transparent=params.transparent)
 
 
-register_style(ToonParams, draw=draw)
+# The toon combines the shading and the lines pixel by pixel (and colours partly covered background
+# pixels from a neighbour): its strips need only the shading's rows; the lines have a window of their own.
+register_style(ToonParams, draw=draw, halo=lambda params: params.light_smoothing + 6)
