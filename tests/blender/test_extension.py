@@ -401,6 +401,36 @@ def test_render_stylized_on_a_sample_scene(extension, renders, tmp_path):
     assert not (tmp_path / "render").exists()  # nothing saved unless asked
 
 
+def test_render_stylized_supersamples_and_denoises_as_the_panel_says(extension, renders):
+    from toon_core.io.exr import read_exr
+    from toon_core.styles.resample import downsample, supersampled_params
+
+    scene = tiny_scene()
+    assert scene.toon.denoise_light and scene.toon.supersample == 1  # the defaults
+    scene.toon.supersample = 2
+    scene.toon.params_toon.line_width = 2
+    assert bpy.ops.toon.render_stylized() == {"FINISHED"}
+    header = read_exr(scene.toon.last_passes, header_only=True)
+    assert header.size == (128, 96) and header.header["toonSupersample"] == "2"
+    assert float(header.header["toonDenoiseSeconds"]) > 0
+    properties = importlib.import_module(f"{MODULE}.properties")
+    params = properties.style_params(scene.toon)
+    expected = downsample(toon_core.stylize(toon_core.read_passes(scene.toon.last_passes),
+                                            supersampled_params(params, 2)), 2)
+    assert expected.shape == (48, 64, 4)
+    assert_shows(expected)
+    # Restylize keeps the supersampling of the passes it reuses, even after the setting changes.
+    scene.toon.supersample = 1
+    assert bpy.ops.toon.restylize() == {"FINISHED"}
+    assert_shows(expected)
+    # Denoise Light off: the light passes as rendered.
+    scene.toon.denoise_light = False
+    assert bpy.ops.toon.render_stylized() == {"FINISHED"}
+    header = read_exr(scene.toon.last_passes, header_only=True)
+    assert header.size == (64, 48) and "toonDenoiseSeconds" not in header.header
+    assert len(renders) == 2
+
+
 @pytest.mark.parametrize("breakage", ["workbench", "no camera"])
 def test_render_stylized_with_a_bad_scene_reports_and_changes_nothing(extension, renders, breakage):
     scene = tiny_scene()

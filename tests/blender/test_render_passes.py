@@ -103,6 +103,8 @@ def render_settings(scene) -> dict:
         "use_sequencer": render.use_sequencer,
         "use_compositing": render.use_compositing,
         "samples": scene.cycles.samples,
+        "resolution": (render.resolution_x, render.resolution_y, render.resolution_percentage),
+        "cryptomatte_depth": layer.pass_cryptomatte_depth,
         "use_denoising": scene.cycles.use_denoising,
         "frame_current": scene.frame_current,
         "layer_use": [view_layer.use for view_layer in scene.view_layers],
@@ -404,6 +406,28 @@ def test_temporary_settings_apply_inside_and_revert_on_error():
             assert all(getattr(layer, attribute) for attribute, _, _ in render_passes.PASSES)
             assert [view_layer.use for view_layer in scene.view_layers] == [True, False]
             raise KeyError("the render failed")
+    assert render_settings(scene) == before
+
+
+def test_supersampling_renders_n_times_the_size_with_the_samples_divided(out_dir):
+    scene, _ = build_marker_scene(size=(32, 24))
+    set_user_settings(scene, "PNG")
+    scene.render.resolution_percentage = 50
+    before = render_settings(scene)
+    path = render_passes.render_frame_passes(scene, out_dir / "ss.exr", samples=9, supersample=3,
+                                             view_layer=LAYER, denoise_light=False)
+    assert render_settings(scene) == before
+    assert path.supersample == 3
+    header = read_exr(path, header_only=True)
+    assert header.size == (48, 36)  # 32x24 at 50 %, times 3
+    assert header.header["toonSupersample"] == "3"
+    assert header.header[f"cycles.{LAYER}.samples"] == "1"  # 9 / 3^2
+    # the scene's own samples when none are given: 37 / 2^2, rounded
+    path = render_passes.render_frame_passes(scene, out_dir / "ss2.exr", supersample=2,
+                                             view_layer=LAYER, denoise_light=False)
+    assert read_exr(path, header_only=True).header[f"cycles.{LAYER}.samples"] == "9"
+    with pytest.raises(ValueError, match="supersample"):
+        render_passes.render_frame_passes(scene, out_dir / "never.exr", supersample=0)
     assert render_settings(scene) == before
 
 
