@@ -475,7 +475,8 @@ def run(options, *, blender_form: bool, terminal: Terminal) -> int:
                 tally.interrupted = _run_on_farm(todo, options, blend, report)
             else:
                 frame_settings = RenderSettings.from_options(options, view_layer)
-                with Interrupt(terminal, hard_stop=lambda: shutil.rmtree(work_dir, ignore_errors=True)) as interrupt:
+                folders = {path.parent for job in todo for path in job.outputs.values()} | {Path(source).parent}
+                with Interrupt(terminal, hard_stop=lambda: _remove_own_partials(folders, work_dir)) as interrupt:
                     timings: dict[int, dict[str, float]] = {}
                     rendered = _render_each(todo, scene, frame_settings, timings, interrupt,
                                             reuse=keep is not None and options.skip_existing,
@@ -498,6 +499,20 @@ def run(options, *, blender_form: bool, terminal: Terminal) -> int:
             terminal.line(f"batch_render: {elapsed / len(written):.2f} s/frame (render {render:.2f} s, stylize "
                           f"{stylized:.2f} s, {how})")
         return tally.exit_code()
+
+
+def _remove_own_partials(folders, work_dir: Path) -> None:
+    """Before ending at once (a second Ctrl-C): this process's temporary files, and the work folder."""
+    from toon_core.io.atomic import is_partial
+
+    mark = f".{os.getpid()}."
+    for folder in folders:
+        with contextlib.suppress(OSError):
+            for path in Path(folder).iterdir():
+                if is_partial(path) and mark in path.name:
+                    with contextlib.suppress(OSError):
+                        path.unlink()
+    shutil.rmtree(work_dir, ignore_errors=True)
 
 
 @dataclass(frozen=True)

@@ -201,7 +201,7 @@ def python_form_runs(tmp_path_factory):
                 BLENDS / f"{scene}.blend", "--style", ",".join(STYLES), "--frames", frames,
                 "--resolution", *map(str, SIZE), "--samples", SAMPLES,
                 "--keep-passes", str(folder / "passes"),
-                "--param", "pen.outer_lines=false", "--param", "pen.white_threshold=0.6",
+                "--param", "pen.outer_lines=false", "--param", "pen.white_threshold=0.6", "--band-source", "lit_colour",
                 "-o", str(folder / "img" / "shot_####_{style}.png"),
             )
             runs[scene] = (result, folder, [int(f) for f in frames.split("-")])
@@ -237,7 +237,8 @@ def test_python_form_writes_every_style_with_its_properties(python_form_runs, sc
         inner = np.all(debug == green, axis=-1) & ~np.all(toon == green, axis=-1)
         assert outer.sum() > 50 and inner.sum() > 10, (outer.sum(), inner.sum())
         # toon's lines are anti-aliased: dark, not all pure black
-        assert (toon[outer].max(axis=-1) < 100).mean() > 0.9, "toon's outer lines are dark"
+        darkness = toon[outer].max(axis=-1)
+        assert np.median(darkness) < 64 and (darkness < 128).mean() > 0.8, "toon's outer lines are dark"
         assert toon[inner].mean() < toon[passes.foreground & ~outer & ~inner].mean() / 2, "inner lines darken"
         same = ~dilate(outer | inner, 2)
         assert np.abs(toon[same] - debug[same]).max() <= 1, "away from its lines debug is the toon image"
@@ -248,7 +249,8 @@ def test_python_form_writes_every_style_with_its_properties(python_form_runs, sc
         lit = shade(passes, resolve_shading(passes, "auto"), light_smoothing=smoothing).intensity
         rendered = np.dstack([lit] * 3 + [np.ones_like(lit)])
         off_lines = passes.foreground & same
-        # bands of the light times the surface colour: a few shades per object and texture colour
+        # --band-source lit_colour (the original shader's bands of albedo x light, whatever the
+        # Diffuse Color pass does across a surface): a few shades per object and texture colour
         colour = np.rint(passes.albedo[..., :3] * 8).astype(int) @ np.array([81, 9, 1])
         checked = 0
         for value in np.unique(index[passes.foreground]):
@@ -285,7 +287,7 @@ def test_blender_form_gives_the_same_images(python_form_runs, scene, tmp_path):
     result = run_blender_form(
         BLENDS / f"{scene}.blend", "--style", ",".join(STYLES), "--frames", frame_list,
         "--percent", "50", "--samples", SAMPLES,
-        "--param", "pen.outer_lines=false", "--param", "pen.white_threshold=0.6",
+        "--param", "pen.outer_lines=false", "--param", "pen.white_threshold=0.6", "--band-source", "lit_colour",
         "-o", str(tmp_path / "shot_####_{style}.png"),
     )
     assert result.returncode == 0, explain(result)
@@ -559,6 +561,27 @@ def test_ctrl_c_stops_the_batch_and_a_rerun_finishes_it(tmp_path):
         f"c_{f:04d}_{s}.png" for f in range(1, 25) for s in ("toon", "pen"))
 
 
+def test_a_second_ctrl_c_stops_at_once(tmp_path):
+    """The first Ctrl-C waits for the frame being rendered; a second one does not."""
+    images = tmp_path / "img"
+    process = subprocess.Popen(
+        [sys.executable, str(SCRIPT), str(BLENDS / "turntable.blend"), "--style", "toon", "--frames", "1-24",
+         "--resolution", "320", "240", "--samples", "1024", "--no-denoise-light", "-o", str(images / "h_####.png")],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT)
+    seen = [process.stdout.readline()]  # the header: the scene is loaded, the first render starts
+    time.sleep(1.0)
+    process.send_signal(signal.SIGINT)
+    seen.append(process.stdout.readline())  # "interrupted: stopping after the frame being rendered ..."
+    second = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    rest, _ = process.communicate(timeout=120)
+    output = "".join(seen) + rest
+    assert process.returncode == 130, output
+    assert time.monotonic() - second < 10, "a 1024-sample frame (a minute here) was not waited for"
+    assert "stopping after the frame being rendered" in output and "stopping now" in output, output
+    assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.name.startswith(".")]
+
+
 @pytest.mark.parametrize("form", ["python", "blender"])
 def test_several_frames_into_one_file_is_a_usage_error(tmp_path, form):
     run = run_python_form if form == "python" else run_blender_form
@@ -676,7 +699,7 @@ def test_main_inside_a_blender_session_puts_everything_back(tmp_path):
     result = subprocess.run([sys.executable, "-c", SESSION, str(BLENDS / "turntable.blend"), str(tmp_path)],
                             capture_output=True, text=True, timeout=180, cwd=ROOT)
     assert result.returncode == 0 and "STATE" in result.stdout, explain(result)
-    state = json.loads(result.stdout.split("STATE", 1)[1])
+    state = json.loads(result.stdout.split("STATE", 1)[1].splitlines()[0])
     assert state["codes"] == [2, 2, 0], explain(result)
     assert state["after"] == state["before"], explain(result)
     assert state["before"][:5] == ["CYCLES", 320, 240, 100, 5]
