@@ -169,17 +169,23 @@ def stroke_ink(
         distance *= period
         ink = _box(distance, scaled)
     else:
+        # Periods to the nearest even stroke, in [0, 1]: the nearest stroke is odd past 1/2.
         from_even = np.rint(phase * np.float32(0.5))
         from_even *= np.float32(-2)
         from_even += phase
-        np.abs(from_even, out=from_even)  # periods to the nearest even stroke, in [0, 1]
-        from_even *= period
-        from_odd = np.subtract(period, from_even)
-        odd_width = scaled * odd_weight
-        ink = _box(from_odd, odd_width)
-        scaled *= np.float32(2)
-        scaled -= odd_width  # the even strokes' width
-        ink += _box(from_even, scaled)
+        np.abs(from_even, out=from_even)
+        odd = from_even > np.float32(0.5)
+        width = scaled * odd_weight  # odd strokes ...
+        even = scaled * np.float32(2)
+        even -= width  # ... and even ones, together the same ink
+        np.copyto(width, even, where=~odd)
+        # the distance to the nearest stroke; coverages stay below 1/2 of a period,
+        # so the stroke beyond it never reaches this pixel
+        from_even -= np.float32(0.5)
+        np.abs(from_even, out=from_even)
+        distance = np.subtract(np.float32(0.5), from_even, out=from_even)
+        distance *= period
+        ink = _box(distance, width)
     return np.minimum(ink, np.float32(1), out=ink)
 
 
@@ -472,14 +478,14 @@ def hatch_ink(
     if pixels.size == 0:
         return ink.reshape(height, width)
     leading = {0: pixels.size, 1: found[0].size + found[1].size, 2: found[0].size}  # direction -> run
-    darkness = tone_darkness(intensity.reshape(-1)[pixels], white_threshold=white_threshold)
+    darkness = tone_darkness(np.take(intensity, pixels), white_threshold=white_threshold)
     coverages = direction_coverages(darkness, white_threshold=white_threshold,
                                     cross_level_1=cross_level_1, cross_level_2=cross_level_2)
     base = surface.at(pixels) if surface is not None else None
     grazing_weight = None
     if surface is not None and facing is not None:
         low, high = FACING_RANGE
-        grazing_weight = np.clip((np.float32(high) - facing.reshape(-1)[pixels]) * np.float32(1 / (high - low)),
+        grazing_weight = np.clip((np.float32(high) - np.take(facing, pixels)) * np.float32(1 / (high - low)),
                                  np.float32(0), np.float32(1))
     paper = np.ones(pixels.size, np.float32)
     for number, ((facing_normal, grazing_normal), angle_i, coverage) in enumerate(zip(
@@ -512,7 +518,7 @@ def hatch_ink(
             ink_i = _anchored_ink(surface, grazing_normal, share, spacing, _sliced(base, chosen))
             np.subtract(np.float32(1), ink_i, out=ink_i)
             paper[chosen] *= ink_i
-    ink[pixels] = np.float32(1) - paper
+    np.put(ink, pixels, np.subtract(np.float32(1), paper, out=paper))
     return ink.reshape(height, width)
 
 
