@@ -235,7 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 @contextlib.contextmanager
 def _sigterm_as_interrupt():
-    """SIGTERM (a farm manager cancelling the job) stops the run like Ctrl-C."""
+    """SIGTERM (a farm manager cancelling the job) stops the run like Ctrl-C, and a Ctrl-C
+    that Python would drop (raised inside a finaliser: 'Exception ignored') is raised again."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -243,11 +244,19 @@ def _sigterm_as_interrupt():
     def interrupt(signum, frame):
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, interrupt)
+    def again(unraisable):  # a Ctrl-C that landed in a finaliser would be lost: raise it once more
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            signal.raise_signal(signal.SIGINT)
+            return
+        hook(unraisable)
+
+    previous, hook = signal.signal(signal.SIGTERM, interrupt), sys.unraisablehook
+    sys.unraisablehook = again
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+        sys.unraisablehook = hook
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -325,6 +325,7 @@ def _worker_main(connection, work: Work, parent: int) -> None:
     """A pool worker: jobs in, results out, until None or the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     signal.signal(signal.SIGTERM, _raise_exit)
+    sys.unraisablehook = _quiet_unraisable
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     _end_with_parent(parent)
     while True:
@@ -342,7 +343,17 @@ def _worker_main(connection, work: Work, parent: int) -> None:
 
 
 def _raise_exit(signum, frame):
+    """SIGTERM: leave the frame being written (its atomic write removes its temporary file)."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # once: the clean-up must not be cut short again
     raise SystemExit(128 + signum)
+
+
+def _quiet_unraisable(unraisable) -> None:
+    """A SIGTERM that lands inside a finaliser is an 'Exception ignored' with a traceback on stderr;
+    on the way out that is noise, not news.  Everything else is reported as usual."""
+    if isinstance(unraisable.exc_value, (SystemExit, KeyboardInterrupt)):
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def _end_with_parent(parent: int) -> None:
