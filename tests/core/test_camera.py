@@ -143,3 +143,23 @@ def test_a_crop_unprojects_to_the_same_positions_as_the_whole():
 def test_bad_matrices_are_refused():
     with pytest.raises(ValueError, match="4x4"):
         camera.unproject_depth(np.ones((2, 2)), np.eye(3), np.eye(4))
+
+
+def test_world_to_ndc_goes_through_an_exr_and_crops_keep_it(tmp_path):
+    import toon_core
+    from toon_core.io.exr import add_header_attributes
+    from toon_core.synthetic import still_life
+
+    passes = still_life(64, 48)
+    assert passes.world_to_ndc is not None
+    path = toon_core.write_passes(tmp_path / "frame.exr", passes)
+    back = toon_core.read_passes(path)
+    np.testing.assert_array_equal(back.world_to_ndc, passes.world_to_ndc)
+    crop = back.crop(slice(10, 30), slice(5, 50))
+    assert crop.origin == (10, 5) and crop.frame[0] == (48, 64)
+    np.testing.assert_allclose(camera.unproject_depth(crop.depth, crop.world_to_camera, crop.world_to_ndc),
+                               camera.unproject_depth(back.depth, back.world_to_camera, back.world_to_ndc)[10:30, 5:50],
+                               rtol=1e-5, atol=1e-4)
+    add_header_attributes(path, {"worldToNDC": "not a matrix"})
+    with pytest.raises(toon_core.PassError, match="worldToNDC attribute is text"):
+        toon_core.read_passes(path)
