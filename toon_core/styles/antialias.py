@@ -202,23 +202,33 @@ def _smooth(axis, rows, cols, t, side_crossing, count):
     x2 = np.where(down, cols * 2, cols * 2 + 1)
     down_m = down[movable]
     half = np.float32(0.5)
+
+    def fixed_parts(other):
+        """A neighbour's midpoint relative to the moving point's, along the point's free axis and
+        across it; and whether the neighbour's own offset runs along (1) or across (0) that axis."""
+        dy = (y2[other] - y2[movable]).astype(np.float32) * half
+        dx = (x2[other] - x2[movable]).astype(np.float32) * half
+        along = (down[other] == down_m).astype(np.float32)
+        return np.where(down_m, dy, dx), np.where(down_m, dx, dy), along, np.float32(1) - along
+
+    left_u, left_f, left_along, left_across = fixed_parts(left)
+    right_u, right_f, right_along, right_across = fixed_parts(right)
     t = t.copy()
-
-    def relative(other):  # (free, fixed) coordinates of neighbours, relative to each movable point's midpoint
-        dy = (y2[other] - y2[movable]).astype(np.float32) * half + np.where(down[other], t[other], 0)
-        dx = (x2[other] - x2[movable]).astype(np.float32) * half + np.where(down[other], 0, t[other])
-        return np.where(down_m, dy, dx), np.where(down_m, dx, dy)
-
+    moved = t[movable]
     for _ in range(SMOOTHING_ROUNDS):
         for step in (_LAMBDA, _MU):
-            lu, lf = relative(left)
-            ru, rf = relative(right)
-            span = rf - lf
+            t_left, t_right = t[left], t[right]
+            lu = left_u + t_left * left_along
+            lf = left_f + t_left * left_across
+            ru = right_u + t_right * right_along
+            span = right_f + t_right * right_across - lf
             steep = np.abs(span) > 0.25
             fraction = np.divide(-lf, span, out=np.full(span.shape, half), where=steep)
-            target = lu + np.clip(fraction, 0, 1) * (ru - lu)  # where the chord crosses the point's pair
-            moved = t[movable]
-            t[movable] = np.clip(moved + step * (target - moved), -half, half)
+            np.clip(fraction, 0, 1, out=fraction)
+            target = lu + fraction * (ru - lu)  # where the chord crosses the point's pair
+            moved += step * (target - moved)
+            np.clip(moved, -half, half, out=moved)
+            t[movable] = moved
     return t
 
 

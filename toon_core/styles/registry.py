@@ -27,11 +27,17 @@ class StyleEntry:
     neighbourhood(params) -> int : rows above and below an output row the style
         reads *beyond* what the shared work (shading, lines) already accounts for;
         0 for a style that only combines shared results pixel by pixel.
+    halo(params) -> int, optional : instead of ``neighbourhood``, the rows the
+        style's strips need in all, when that is fewer than the shared work's
+        rows plus ``neighbourhood`` (a style that combines the shading and the
+        lines pixel by pixel needs only the shading's rows: the lines are
+        computed on a window of their own).
     """
 
     params_type: type
     draw: Callable[[Any, Any, Any], None]
     neighbourhood: Callable[[Any], int] = _no_extra_rows
+    halo: Callable[[Any], int] | None = None
 
 
 _STYLES: dict[type, StyleEntry] = {}
@@ -42,11 +48,12 @@ def register_style(
     *,
     draw: Callable[[Any, Any, Any], None],
     neighbourhood: Callable[[Any], int] = _no_extra_rows,
+    halo: Callable[[Any], int] | None = None,
 ) -> StyleEntry:
     """Declare the style drawn for ``params_type`` (a StyleParams subclass); once per type."""
     if params_type in _STYLES:
         raise ValueError(f"a style is already registered for {params_type.__name__}")
-    entry = StyleEntry(params_type, draw, neighbourhood)
+    entry = StyleEntry(params_type, draw, neighbourhood, halo)
     _STYLES[params_type] = entry
     return entry
 

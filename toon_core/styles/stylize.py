@@ -119,15 +119,20 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
         return canvases
     rows, cols = box
     alpha_coverage = _has_coverage(None if passes.alpha is None else passes.alpha[rows, cols])
-    halo = max(shared_rows(p) + entries[name].neighbourhood(p) for name, p in resolved.items())
+    halo = max(_halo(entries[name], p) for name, p in resolved.items())
+    reach = max(line_rows(p) for p in resolved.values())
     whole = SharedWork(passes.crop(rows, cols))  # results that depend on whole lines
     frame_inner = {_inner_key(p): whole.inner_pairs(p) for p in resolved.values() if p.inner_lines}
     for start in range(rows.start, rows.stop, STRIP_ROWS):
         stop = min(start + STRIP_ROWS, rows.stop)
         low, high = max(start - halo, rows.start), min(stop + halo, rows.stop)
-        work = SharedWork(passes.crop(slice(low, high), cols), alpha_coverage=alpha_coverage)
-        for key, pairs in frame_inner.items():  # the strip's rows of the whole picture's inner lines
-            work.cached(key, lambda pairs=pairs: _crop_pairs(pairs, low - rows.start, high - rows.start))
+        # the lines look further than the shading: computed on a window of their own around the strip
+        line_low, line_high = max(min(low, start - reach), rows.start), min(max(high, stop + reach), rows.stop)
+        work = SharedWork(passes.crop(slice(low, high), cols), alpha_coverage=alpha_coverage,
+                          lines=(passes.crop(slice(line_low, line_high), cols), low - line_low))
+        for key, pairs in frame_inner.items():  # the window's rows of the whole picture's inner lines
+            work.line_work.cached(key, lambda pairs=pairs: _crop_pairs(
+                pairs, line_low - rows.start, line_high - rows.start))
         for name, params in resolved.items():
             strip = np.empty((high - low, cols.stop - cols.start, 4), np.float32)
             entries[name].draw(work, params, strip)
@@ -135,15 +140,26 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     return canvases
 
 
+def _halo(entry, params: StyleParams) -> int:
+    if entry.halo is not None:
+        return entry.halo(params)
+    return shared_rows(params) + entry.neighbourhood(params)
+
+
+def line_rows(params: StyleParams) -> int:
+    """How far (in rows) a style's outer and inner lines and silhouettes look: pairs, width, smoothing."""
+    rows = 2 * params.line_width + 4
+    if params.antialias:
+        rows += SMOOTHING_REACH + 1  # anti-aliased lines straighten their points along the line
+    return rows
+
+
 def shared_rows(params: StyleParams) -> int:
     """How far (in rows) the shared work looks for a style: light smoothing, lines and their width.
 
     (Inner lines with hysteresis depend on whole lines: stylize_many computes
     them on the whole picture and hands each strip its rows.)"""
-    rows = params.light_smoothing + 2 * params.line_width + 4
-    if params.antialias:
-        rows += SMOOTHING_REACH + 1  # anti-aliased lines straighten their points along the line
-    return rows
+    return params.light_smoothing + line_rows(params)
 
 
 def _has_coverage(alpha: np.ndarray | None) -> bool:
@@ -195,7 +211,8 @@ class SharedWork:
     compute their lines once.
     """
 
-    def __init__(self, passes: Passes | None, *, alpha_coverage: bool | None = None):
+    def __init__(self, passes: Passes | None, *, alpha_coverage: bool | None = None,
+                 lines: tuple[Passes, int] | None = None):
         self.passes = passes
         if alpha_coverage is None:
             alpha_coverage = _has_coverage(passes.alpha) if passes is not None else False
@@ -204,6 +221,23 @@ class SharedWork:
 
         Decided once per frame by stylize_many, so every strip draws alike."""
         self._cache: dict[tuple, Any] = {}
+        self.line_work = self
+        """Where the lines are computed: this work, or one over a taller window of rows
+        (``lines = (passes, first row of ours in theirs)``) when lines look further than the shading."""
+        self._line_rows = None
+        if lines is not None:
+            line_passes, offset = lines
+            self.line_work = SharedWork(line_passes, alpha_coverage=self.alpha_coverage)
+            self._line_rows = (offset, offset + passes.shape[0])
+
+    def _windowed(self, key: tuple, compute: Callable[[], Any], *, pairs: bool = False) -> Any:
+        """``compute()`` of the line work, cut to our rows (cached under ``key``)."""
+        if self.line_work is self:
+            return self._get(key, compute)
+        low, high = self._line_rows
+        if pairs:
+            return self._get(("rows of",) + key, lambda: _crop_pairs(compute(), low, high))
+        return self._get(("rows of",) + key, lambda: compute()[low:high])
 
     def cached(self, key: tuple, compute: Callable[[], Any]) -> Any:
         """``compute()``, once per ``key`` (a tuple starting with a name of your own)."""
@@ -226,6 +260,11 @@ class SharedWork:
 
     def outer_pairs(self, params: StyleParams) -> dict:
         """Pairs crossing an outer line: depth jumps, silhouettes, object (and material) changes."""
+        key = ("outer pairs", params.depth_threshold, params.depth_threshold_mode,
+               params.object_lines, params.material_lines)
+        return self._windowed(key, lambda: self.line_work._outer_pairs(params), pairs=True)
+
+    def _outer_pairs(self, params: StyleParams) -> dict:
         identities = []
         if params.object_lines and self.passes.object_id is not None:
             identities.append(self.passes.object_id)
@@ -243,6 +282,10 @@ class SharedWork:
 
     def inner_pairs(self, params: StyleParams) -> dict:
         """Pairs crossing an inner line (creases, with hysteresis)."""
+        return self._windowed(("window",) + _inner_key(params), lambda: self.line_work._inner_pairs(params),
+                              pairs=True)
+
+    def _inner_pairs(self, params: StyleParams) -> dict:
         key = _inner_key(params)
         weak = key[2]
         return self._get(key, lambda: inner_line_pairs(
@@ -265,11 +308,14 @@ class SharedWork:
         smooth = self.antialiased(params) if antialias is None else antialias
         key = ("outer", params.depth_threshold, params.depth_threshold_mode, params.object_lines,
                params.material_lines, params.line_width, smooth)
+        return self._windowed(key, lambda: self.line_work._outer(params, smooth, key))
+
+    def _outer(self, params: StyleParams, smooth: bool, key: tuple) -> np.ndarray:
         positions = None
         if smooth and self.alpha_coverage:  # the silhouette's position between pixels, from the alpha pass
             positions = self._get(("silhouette positions",), lambda: silhouette_positions(
                 self.passes.foreground, np.clip(self.passes.alpha, np.float32(0), np.float32(1))))
-        return self._get(key, lambda: self._coverage(self.outer_pairs(params), params.line_width, smooth, "edge",
+        return self._get(key, lambda: self._coverage(self._outer_pairs(params), params.line_width, smooth, "edge",
                                                      positions))
 
     def inner(self, params: StyleParams, *, antialias: bool | None = None) -> np.ndarray:
@@ -278,7 +324,8 @@ class SharedWork:
             return np.zeros(self.passes.shape, bool)
         smooth = self.antialiased(params) if antialias is None else antialias
         key = ("inner", params.normal_threshold, params.inner_hysteresis, params.line_width, smooth)
-        return self._get(key, lambda: self._coverage(self.inner_pairs(params), params.line_width, smooth, "edge"))
+        return self._windowed(key, lambda: self.line_work._get(key, lambda: self.line_work._coverage(
+            self.line_work._inner_pairs(params), params.line_width, smooth, "edge")))
 
     def lines(self, params: StyleParams) -> np.ndarray:
         """(h, w) coverage of every line the style draws (outer and inner, where on)."""
@@ -290,7 +337,8 @@ class SharedWork:
         anti-aliased).  Foreground pixels have coverage >= 0.5, background ones < 0.5."""
         if not params.antialias:
             return self.passes.foreground
-        return self._get(("fill", self.alpha_coverage), self._fill)
+        key = ("fill", self.alpha_coverage)
+        return self._windowed(key, lambda: self.line_work._get(key, self.line_work._fill))
 
     def _fill(self) -> np.ndarray:
         foreground = self.passes.foreground
