@@ -21,7 +21,7 @@ def band_index(intensity: np.ndarray, layers: int) -> np.ndarray:
 
 
 def band_index_of_luminance(luminance_linear: np.ndarray, layers: int) -> np.ndarray:
-    """The same bands as ``band_index(srgb_encode(luminance_linear))``, without encoding.
+    """The same bands as ``band_index(srgb_encode(luminance_linear))``, without encoding (any int dtype).
 
     Band k starts where the display intensity reaches k/N, that is where the linear
     luminance reaches decode(k/N): for a few bands, counting the edges passed is
@@ -30,7 +30,7 @@ def band_index_of_luminance(luminance_linear: np.ndarray, layers: int) -> np.nda
     if layers > 16:
         return band_index(srgb_encode(luminance_linear), layers)
     edges = srgb_decode(np.arange(1, layers, dtype=np.float32) / np.float32(layers))
-    bands = np.zeros(luminance_linear.shape, np.intp)
+    bands = np.zeros(luminance_linear.shape, np.uint8)  # small ints add fast
     for edge in edges:
         bands += luminance_linear >= edge
     return bands
