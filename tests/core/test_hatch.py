@@ -247,3 +247,20 @@ def test_bad_parameters_are_refused():
         HatchParams(spacing=0.5)
     with pytest.raises(toon_core.ParameterError, match="anchor"):
         HatchParams(anchor="object")
+
+
+def test_orthographic_cameras_anchor_the_strokes_too():
+    def ortho_wall(tone, camera_x):
+        location = np.eye(4)
+        location[0, 3] = camera_x
+        wc, wn = camera.openexr_matrices(location, camera.orthographic_projection(WIDTH, HEIGHT, ortho_scale=5.0))
+        base = wall(tone)
+        return toon_core.Passes(depth=base.depth, normal=base.normal, albedo=base.albedo,
+                                world_to_camera=wc, world_to_ndc=wn)
+    before = ink_of(ortho_wall(0.65, 0.0))
+    assert abs(inside(before).mean() - float(hatch.tone_darkness(np.float32(0.65)))) < 0.02
+    assert len(directions(inside(before))) == 1
+    k = 5
+    assert shift_score(before, ink_of(ortho_wall(0.65, k * 5.0 / WIDTH)), k) >= 0.85
+    spacing = HatchParams().spacing
+    assert spacing / math.sqrt(2) <= stroke_spacing(inside(before)) <= spacing * math.sqrt(2)
