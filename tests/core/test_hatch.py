@@ -93,6 +93,18 @@ def test_tone_and_direction_split():
         assert np.all(np.diff(c) <= 1e-7)  # each direction thins as the tone brightens
 
 
+def test_sorted_coverages_are_the_general_ones():
+    intensity = np.sort(np.random.default_rng(3).uniform(0, 0.8, 5000).astype(np.float32))
+    darkness = hatch.tone_darkness(intensity)
+    runs = (int((intensity < 0.3).sum()), int((intensity < 0.55).sum()))
+    fast = hatch.sorted_direction_coverages(darkness, runs)
+    slow = hatch.direction_coverages(darkness)
+    np.testing.assert_allclose(fast[0], slow[0], atol=2e-6)
+    np.testing.assert_allclose(fast[1], slow[1][:runs[1]], atol=2e-6)
+    np.testing.assert_allclose(fast[2], slow[2][:runs[0]], atol=2e-6)
+    assert not slow[1][runs[1]:].any() and not slow[2][runs[0]:].any()
+
+
 # --------------------------------------------------------------------------
 # Strokes
 

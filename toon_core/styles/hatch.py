@@ -128,6 +128,51 @@ def direction_coverages(
     return coverages
 
 
+def sorted_direction_coverages(
+    darkness: np.ndarray,
+    runs: tuple[int, int],
+    *,
+    white_threshold: float = 0.8,
+    cross_level_1: float = 0.55,
+    cross_level_2: float = 0.3,
+) -> list[np.ndarray | None]:
+    """:func:`direction_coverages` of a 1-D ``darkness`` ordered darkest tones first.
+
+    ``runs`` = (pixels below ``cross_level_2``, pixels below ``cross_level_1``): the
+    leading runs that directions 3 and 2 cover.  Returns c1 (all pixels), c2 (its
+    run) and c3 (its run), or None for an empty run; the same numbers as
+    :func:`direction_coverages` at a fraction of the work.
+    """
+    third_run, second_run = runs
+    d1 = float(tone_darkness(np.float32(cross_level_1), white_threshold=white_threshold))
+    d2 = max(float(tone_darkness(np.float32(cross_level_2), white_threshold=white_threshold)), d1)
+    a, b1 = (np.float32(v) for v in FIRST_SLOPES)
+    first = np.array(darkness, np.float32)
+    coverages: list[np.ndarray | None] = [first, None, None]
+    if second_run == 0:
+        return coverages
+    one = np.float32(1)
+    middle = slice(third_run, second_run)
+    reached = darkness[middle]
+    first[middle] = np.float32(d1) + a * (reached - np.float32(d1))
+    second = np.empty(second_run, np.float32)
+    np.divide(one - reached, one - first[middle], out=second[middle])
+    np.subtract(one, second[middle], out=second[middle])
+    if third_run:
+        dark = darkness[:third_run] - np.float32(d2)
+        first_there = d1 + FIRST_SLOPES[0] * (d2 - d1)
+        second_there = 1 - (1 - d2) / (1 - first_there)
+        first[:third_run] = np.float32(first_there) + b1 * dark
+        second[:third_run] = np.float32(second_there) + np.float32(SECOND_SLOPE) * dark
+        third = (one - first[:third_run]) * (one - second[:third_run])
+        np.divide(one - darkness[:third_run], third, out=third)
+        np.subtract(one, third, out=third)
+        coverages[2] = np.maximum(third, np.float32(0), out=third)
+    np.maximum(second, np.float32(0), out=second)
+    coverages[1] = second
+    return coverages
+
+
 def direction_angles(angle: float) -> tuple[float, float, float]:
     """Stroke angles in degrees (counter-clockwise from screen right): base, +90, +45."""
     return (angle, angle + 90.0, angle + 45.0)
@@ -479,8 +524,8 @@ def hatch_ink(
         return ink.reshape(height, width)
     leading = {0: pixels.size, 1: found[0].size + found[1].size, 2: found[0].size}  # direction -> run
     darkness = tone_darkness(np.take(intensity, pixels), white_threshold=white_threshold)
-    coverages = direction_coverages(darkness, white_threshold=white_threshold,
-                                    cross_level_1=cross_level_1, cross_level_2=cross_level_2)
+    coverages = sorted_direction_coverages(darkness, (leading[2], leading[1]), white_threshold=white_threshold,
+                                           cross_level_1=cross_level_1, cross_level_2=cross_level_2)
     base = surface.at(pixels) if surface is not None else None
     grazing_weight = None
     if surface is not None and facing is not None:
