@@ -417,7 +417,8 @@ def render_frame_passes(
     denoise_light : denoise the Diffuse Direct and Indirect passes with
         OpenImageDenoise (the compositor's Denoise node, guided by the Diffuse
         Color and Normal passes) before they are written; see
-        :func:`denoise_light_passes`.  On by default.
+        :func:`denoise_light_passes`.  On by default; Cycles only (EEVEE's
+        light is not path-traced).
     supersample : N renders at N x the resolution with the samples divided by
         N squared (1 to :data:`MAX_SUPERSAMPLE`); the caller stylizes at that
         size and filters down (``toon_core.styles.resample``).
@@ -446,8 +447,10 @@ def render_frame_passes(
                 raise RenderSetupError(
                     f"Rendering the scene {scene.name!r} was cancelled ({', '.join(sorted(result))})"
                 )
+            # EEVEE's light passes are not path-traced: nothing to denoise.
             seconds = _save_render_result(
-                scene, target, denoise_light=denoise_light, extra={"toonSupersample": str(supersample)}
+                scene, target, denoise_light=denoise_light and scene.render.engine == "CYCLES",
+                extra={"toonSupersample": str(supersample)},
             )
     finally:
         if frame is not None:

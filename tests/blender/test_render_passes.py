@@ -491,7 +491,9 @@ def test_eevee_writes_the_passes_with_coverage(out_dir, eevee_engine):
     scene, cube = build_marker_scene(eevee_engine, size=(64, 48))
     render_passes.check_scene(scene)
     path = render_passes.render_frame_passes(scene, out_dir / "eevee.exr", samples=1)
+    assert path.denoise_seconds == 0  # EEVEE's light is not path-traced: not denoised
     passes = toon_core.read_passes(path, layer=LAYER)
+    assert passes.object_id is not None  # Cryptomatte: EEVEE renders it too
     assert passes.light is not None and passes.alpha is not None
     marker = passes.alpha >= 0.5
     # EEVEE's background depth is not Cycles' 1e10: coverage is what tells them apart.
