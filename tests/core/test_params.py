@@ -68,3 +68,14 @@ def test_sketch_has_every_toon_parameter_plus_its_threshold():
     sketch_names = {s.name for s in parameter_specs(SketchParams)}
     assert sketch_names - toon_names == {"threshold"} and toon_names <= sketch_names
     assert math.isclose(SketchParams().threshold, 0.1)
+
+
+def test_line_parameters_are_fields_of_every_style():
+    for cls in STYLE_CLASSES.values():
+        specs = {spec.name: spec for spec in parameter_specs(cls)}
+        assert specs["antialias"].default is True and specs["antialias"].kind == "bool"
+        assert specs["object_lines"].default is True and specs["material_lines"].default is False
+        hysteresis = specs["inner_hysteresis"]
+        assert hysteresis.kind == "float" and hysteresis.minimum > 0 and hysteresis.maximum == 1.0
+    with pytest.raises(ParameterError, match="inner_hysteresis"):
+        ToonParams(inner_hysteresis=0.0)
