@@ -13,6 +13,7 @@ from .io.exr import read_passes, write_passes
 from .io.image_io import write_image
 from .styles.params import (
     PRESETS,
+    HatchParams,
     PenParams,
     SketchParams,
     StyleParams,
@@ -24,6 +25,7 @@ from .passes import Passes
 from .styles.stylize import stylize, stylize_many
 
 __all__ = [
+    "HatchParams",
     "PRESETS",
     "ParameterError",
     "PassError",
