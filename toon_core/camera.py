@@ -163,7 +163,8 @@ def separable(world_to_camera, world_to_ndc) -> bool:
     return max(abs(q[0, 3]), abs(q[1, 3]), abs(q[1, 0]), abs(q[0, 1])) <= 1e-12 * scale
 
 
-def unprojection_steps(world_to_camera, world_to_ndc, frame_shape: tuple[int, int]) -> tuple[float, float, float, float]:
+def unprojection_steps(world_to_camera, world_to_ndc,
+                       frame_shape: tuple[int, int]) -> tuple[float, float, float, float]:
     """For a :func:`separable` camera: how ``(ax, bx)`` change per column and ``(ay, by)`` per row.
 
     Exact constants of the frame (the coefficients are linear in the pixel

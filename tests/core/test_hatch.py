@@ -276,3 +276,21 @@ def test_orthographic_cameras_anchor_the_strokes_too():
     assert shift_score(before, ink_of(ortho_wall(0.65, k * 5.0 / WIDTH)), k) >= 0.85
     spacing = HatchParams().spacing
     assert spacing / math.sqrt(2) <= stroke_spacing(inside(before)) <= spacing * math.sqrt(2)
+
+
+def test_a_skewed_camera_anchors_the_strokes_too():
+    """Cameras whose rays are not per column and per row (skew) take the general unprojection."""
+    def skewed_wall(camera_x):
+        location = np.eye(4)
+        location[0, 3] = camera_x
+        projection = camera.perspective_projection(WIDTH, HEIGHT, fov_degrees=FOV)
+        projection[0, 1] = 0.15
+        wc, wn = camera.openexr_matrices(location, projection)
+        base = wall(0.65)
+        return toon_core.Passes(depth=base.depth, normal=base.normal, albedo=base.albedo,
+                                world_to_camera=wc, world_to_ndc=wn)
+    assert not camera.separable(skewed_wall(0.0).world_to_camera, skewed_wall(0.0).world_to_ndc)
+    before = ink_of(skewed_wall(0.0))
+    assert abs(inside(before).mean() - float(hatch.tone_darkness(np.float32(0.65)))) < 0.02
+    k = 4
+    assert shift_score(before, ink_of(skewed_wall(k * 4.0 / FOCAL)), k) >= 0.85

@@ -324,8 +324,10 @@ class SurfaceFrame:
             self.steps = dict(zip(("ax", "bx", "ay", "by"), (np.float32(v) for v in steps)))
         else:  # skewed: per-pixel coefficients and their finite differences
             self.separable = False
-            self.full = {name: np.broadcast_to(c, depth.shape) for name, c in zip(("ax", "bx", "ay", "by"), coefficients)}
-            self.full_steps = {name: (np.gradient(c, axis=1).astype(np.float32), np.gradient(c, axis=0).astype(np.float32))
+            names = ("ax", "bx", "ay", "by")
+            self.full = {name: np.ascontiguousarray(np.broadcast_to(c, depth.shape))
+                         for name, c in zip(names, coefficients)}
+            self.full_steps = {name: tuple(np.gradient(c, axis=axis).astype(np.float32) for axis in (1, 0))
                                for name, c in self.full.items()}
 
     def at(self, pixels: np.ndarray) -> dict:
@@ -344,11 +346,11 @@ class SurfaceFrame:
             base["y_rows"] = _affine(z, step["ay"], step["by"])
         else:
             for name in ("ax", "bx", "ay", "by"):
-                base[name] = np.ascontiguousarray(self.full[name]).reshape(-1)[pixels]
+                base[name] = np.take(self.full[name], pixels)
             for axis_name in ("x", "y"):
                 (a_cols, a_rows), (b_cols, b_rows) = self.full_steps["a" + axis_name], self.full_steps["b" + axis_name]
-                base[axis_name + "_cols"] = z * a_cols.reshape(-1)[pixels] + b_cols.reshape(-1)[pixels]
-                base[axis_name + "_rows"] = z * a_rows.reshape(-1)[pixels] + b_rows.reshape(-1)[pixels]
+                base[axis_name + "_cols"] = z * np.take(a_cols, pixels) + np.take(b_cols, pixels)
+                base[axis_name + "_rows"] = z * np.take(a_rows, pixels) + np.take(b_rows, pixels)
         return base
 
     def phase(self, direction, base: dict):
@@ -411,7 +413,12 @@ def _weighted(terms, constant=None):
         if weight is None or value is None or (np.isscalar(value) and value == 0):
             continue
         term = value * weight
-        out = term if out is None else (out + term if np.isscalar(out) or np.isscalar(term) else np.add(out, term, out=out))
+        if out is None:
+            out = term
+        elif np.isscalar(out) or np.isscalar(term):
+            out = out + term
+        else:
+            out = np.add(out, term, out=out)
     if constant is not None:
         out = constant if out is None else out + constant
     return out
