@@ -14,14 +14,16 @@ through scripts/batch_render.py, twice: as the batch renders did before issue 7
 
 - ``gallery.png``: every scene in every style, at the defaults;
 - ``before_after_<scene>_<style>.png``: the old look (the old defaults: bands of
-  albedo x light, no light smoothing, one-pixel aliased lines, no object lines,
-  no hysteresis; the light not denoised) beside the new one at 960x540, and
+  albedo x light, the light's luminance box-blurred over 4 px across every edge,
+  one-pixel aliased lines, no object lines, no hysteresis; the light not
+  denoised) beside the new one at 960x540, and
   below them crops zoomed 4x (silhouette, crease, shadow edge, textured surface).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import subprocess
 import sys
 import tempfile
@@ -236,7 +238,7 @@ CROP = (118, 68)  # source pixels of each crop (472 x 272 zoomed: two side by si
 
 OLD_DEFAULTS = {
     "band_source": "lit_colour",  # bands of albedo x light
-    "light_smoothing": 0,  # the old 4-px box blur bled across edges; nothing closer is left
+    "light_smoothing": 0,  # the old 4-px box blur is applied to the passes instead: old_light()
     "antialias": False,  # one-pixel lines
     "object_lines": False,
     "inner_hysteresis": 1.0,  # no hysteresis
@@ -276,6 +278,30 @@ def old_parameters(style: str):
     if style == "sketch":
         changes.update(OLD_SKETCH)
     return params.replace(**changes)
+
+
+def old_light(passes, radius: int = 4):
+    """The passes with the light the old defaults saw: its luminance box-blurred over the foreground.
+
+    The old smoothing averaged the light's luminance over a (2r + 1)^2 box of foreground pixels,
+    across silhouettes, creases and objects, and rescaled each pixel's raw light to it (so the
+    hue stayed the raw light's).
+    """
+    from toon_core.colour import luminance
+
+    fg = passes.foreground.astype(np.float64)
+    lum = luminance(passes.light).astype(np.float64)
+
+    def box(image):
+        padded = np.pad(image, radius + 1)
+        total = padded.cumsum(0).cumsum(1)
+        size = 2 * radius + 1
+        return (total[size:, size:] - total[:-size, size:] - total[size:, :-size] + total[:-size, :-size])[
+            :image.shape[0], :image.shape[1]]
+
+    blurred = np.divide(box(lum * fg), box(fg), out=np.zeros_like(lum), where=box(fg) > 0)
+    ratio = np.divide(blurred, lum, out=np.ones_like(lum), where=lum > 0).astype(np.float32)
+    return dataclasses.replace(passes, light=passes.light * ratio[..., None])
 
 
 def render_sample_passes(folder: Path, *, scenes=SCENE_ORDER) -> dict[str, dict[str, Path]]:
@@ -348,7 +374,7 @@ def make_docs(docs: Path, passes_folder: Path, *, styles=STYLES, scenes=SCENE_OR
     docs.mkdir(parents=True, exist_ok=True)
     written, rows = [], {}
     for scene, kinds in sources.items():
-        before_passes = toon_core.read_passes(kinds["before"])
+        before_passes = old_light(toon_core.read_passes(kinds["before"]))
         after_passes = toon_core.read_passes(kinds["after"])
         after = toon_core.stylize_many(after_passes, {style: style for style in styles})
         before = toon_core.stylize_many(before_passes, {style: old_parameters(style) for style in styles})
