@@ -178,12 +178,12 @@ def linked_box_weights(linked: np.ndarray, radius: int, step: int, size: int):
 
 
 def linked_box_mean(values: np.ndarray, weights: list[np.ndarray], inverse_count: np.ndarray,
-                    step: int, *, out: np.ndarray | None = None, work: np.ndarray | None = None) -> np.ndarray:
-    """Flat mean of flat ``values`` over each pixel's window of linked pixels.
+                    step: int, *, work: np.ndarray | None = None) -> np.ndarray:
+    """Flat mean of flat ``values`` over each pixel's window of linked pixels (a new array).
 
-    ``out`` (not ``values``) and ``work`` are optional scratch arrays of the same size.
+    ``work`` is an optional scratch array of the same size.
     """
-    total = np.copyto(out, values) or out if out is not None else values.copy()
+    total = values.copy()
     work = np.empty_like(values) if work is None else work
     for k, weight in enumerate(weights, start=1):
         n = weight.size
