@@ -129,8 +129,7 @@ def _distances(shape, pairs, *, within, centre, smooth, positions):
     segments = []  # (cells, start_y, start_x, end_y, end_x)
     two = np.flatnonzero(count == 2)
     if two.size:  # one segment between the two points
-        order = np.argsort(~present[two], axis=1, kind="stable")[:, :2]
-        first, second = order[:, 0], order[:, 1]
+        first, second = _first_and_last(present[two])
         segments.append((two, point_y[two, first], point_x[two, first], point_y[two, second], point_x[two, second]))
     for side in range(4):  # one, three or four points: a segment from each to the cell's centre
         cells = np.flatnonzero(present[:, side] & (count != 2))
@@ -158,6 +157,11 @@ def _distances(shape, pairs, *, within, centre, smooth, positions):
     return np.concatenate(indices), np.concatenate(distances)
 
 
+def _first_and_last(present: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per row of an (n, 4) bool array: the index of its first and of its last True."""
+    return np.argmax(present, axis=1), 3 - np.argmax(present[:, ::-1], axis=1)
+
+
 SMOOTHING_ROUNDS = 4
 """Rounds of Taubin smoothing (a shrinking step, then an inflating one) of the crossing points."""
 
@@ -183,19 +187,20 @@ def _smooth(axis, rows, cols, t, side_crossing, count):
     fixed = np.zeros(t.size, bool)
     fixed[side_crossing[~two][side_crossing[~two] >= 0]] = True  # ends and junctions
     linked = side_crossing[two]
-    order = np.argsort(linked < 0, axis=1, kind="stable")[:, :2]
-    first = np.take_along_axis(linked, order[:, :1], 1)[:, 0]
-    second = np.take_along_axis(linked, order[:, 1:2], 1)[:, 0]
+    first_side, last_side = _first_and_last(linked >= 0)
+    rows_two = np.arange(linked.shape[0])
+    first, second = linked[rows_two, first_side], linked[rows_two, last_side]
     ends = np.concatenate([first, second])
     others = np.concatenate([second, first])
-    by_end = np.argsort(ends, kind="stable")
-    ends, others = ends[by_end], others[by_end]
     degree = np.bincount(ends, minlength=t.size)
     movable = np.flatnonzero((degree == 2) & ~fixed)
     if movable.size == 0:
         return t
-    start = np.searchsorted(ends, movable)
-    left, right = others[start], others[start + 1]
+    low = np.full(t.size, t.size, np.int64)  # a point's two neighbours: the smaller and the larger index
+    high = np.full(t.size, -1, np.int64)
+    np.minimum.at(low, ends, others)
+    np.maximum.at(high, ends, others)
+    left, right = low[movable], high[movable]
     down = axis == 0  # axis-0 pairs: the point moves in y
     # twice each pair's midpoint, in whole numbers, so that differences are exact wherever the strip is
     y2 = np.where(down, rows * 2 + 1, rows * 2)
