@@ -137,9 +137,10 @@ def inner_line_pairs(
     threshold : cosine in [-1, 1]; a pair whose normals' dot product falls below
         it starts a line (0.8 is about 37 degrees).
     continue_threshold : cosine >= ``threshold``, optional (hysteresis, as in
-        Canny): pairs whose dot falls below this continue a line where they are
-        8-connected (through the pixels of such pairs) to a pair that started
-        one, however far.  None: no hysteresis.  With hysteresis the result at a
+        Canny): pairs whose dot falls below this, and turn at least as much as
+        the pairs before and after them along their axis, continue a line where
+        they are 8-connected (through the pixels of such pairs) to a pair that
+        started one, however far.  None: no hysteresis.  With hysteresis the result at a
         pixel depends on the whole line through it: compute it on the whole
         picture (stylize_many does), not on strips.
     """
@@ -154,7 +155,8 @@ def inner_line_pairs(
         dots[axis] = dot
     strong = {axis: dots[axis] < np.float32(threshold) for axis in nb.AXES}
     if continue_threshold is not None and continue_threshold > threshold:
-        weak = {axis: dots[axis] < np.float32(continue_threshold) for axis in nb.AXES}
+        weak = {axis: (dots[axis] < np.float32(continue_threshold)) & _turns_most(dots[axis], axis)
+                for axis in nb.AXES}
         seeds = _both_pixels(foreground.shape, strong)
         allowed = _both_pixels(foreground.shape, weak)
         reached = connected_to_seeds(seeds, allowed)
@@ -162,6 +164,19 @@ def inner_line_pairs(
     else:
         edges = strong
     return {axis: nb.mark_nearer(edges[axis], depth, axis) for axis in nb.AXES}
+
+
+def _turns_most(dot: np.ndarray, axis: int) -> np.ndarray:
+    """Pair image: pairs turning at least as much as the pairs before and after them along ``axis``.
+
+    (Non-maximum suppression, as in Canny: a continued line stays one pair wide
+    instead of spreading over a gently curved band.)"""
+    keep = np.ones(dot.shape, bool)
+    if dot.shape[axis] > 1:
+        a, b = nb.first(dot, axis), nb.second(dot, axis)
+        nb.second(keep, axis)[...] &= b <= a  # at least the turn of the pair before
+        nb.first(keep, axis)[...] &= a <= b  # and of the pair after
+    return keep
 
 
 def _both_pixels(shape: tuple[int, int], edges: dict) -> np.ndarray:
