@@ -461,7 +461,7 @@ def test_the_readme_batch_commands_parse():
 
 
 def test_engine_flag_renders_with_eevee_and_blender_output_stays_off_the_terminal(tmp_path):
-    """EEVEE prints EGL_BAD_MATCH here, and Blender its render log: hidden unless --verbose."""
+    """EEVEE prints EGL_BAD_MATCH here, and Blender its log ("Read blend", render progress): hidden unless --verbose."""
     common = ["--engine", "eevee", "--samples", "2", "--resolution", "96", "72", "--frames", "1"]
     result = run_python_form(BLENDS / "suzanne.blend", *common, "--style", "toon,debug",
                              "-o", str(tmp_path / "e_####_{style}.png"))
@@ -473,8 +473,8 @@ def test_engine_flag_renders_with_eevee_and_blender_output_stays_off_the_termina
     assert result.stderr == "", explain(result)
     assert all(OUR_LINE.match(line) for line in result.stdout.splitlines()), result.stdout
 
-    verbose = run_python_form(BLENDS / "suzanne.blend", *common, "--style", "toon", "--verbose",
-                              "-o", str(tmp_path / "v_####.png"))
+    verbose = run_python_form(BLENDS / "suzanne.blend", *common[2:], "--style", "toon", "--verbose",
+                              "-o", str(tmp_path / "v_####.png"))  # Cycles: quicker, chatty too
     assert verbose.returncode == 0, explain(verbose)
     shown = (verbose.stdout + verbose.stderr).splitlines()
     assert any("Read blend" in line for line in shown), explain(verbose)
