@@ -100,3 +100,19 @@ def test_smooth_surfaces_that_never_reach_the_strong_threshold_draw_nothing():
     fg = np.ones((height, width), bool)
     assert not inner_lines(normal, fg, threshold=0.8, continue_threshold=weak_threshold(0.8, 0.6)).any()
     assert inner_lines(normal, fg, threshold=0.9).any(), "a stricter strong threshold does draw it"
+
+
+def test_a_continued_line_stays_thin_beside_a_gently_curved_band():
+    # a strong crease (45 degrees) at column 10, then a band turning 25 degrees per pixel (weak, not strong)
+    height, width = 30, 30
+    turn = np.zeros(width, np.float32)
+    turn[10:] = 45.0
+    turn[11:17] = 45.0 + 25.0 * np.arange(1, 7)
+    turn[17:] = turn[16]
+    angle = np.radians(turn)
+    normal = np.zeros((height, width, 3), np.float32)
+    normal[..., 0], normal[..., 2] = np.sin(angle), np.cos(angle)
+    fg = np.ones((height, width), bool)
+    lines = inner_lines(normal, fg, threshold=0.8, continue_threshold=weak_threshold(0.8, 0.6))
+    assert lines[:, 9:11].any(axis=1).all()  # the crease
+    assert lines.sum(axis=1).max() <= 2, "the band's pairs are not all continued"

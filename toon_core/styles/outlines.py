@@ -167,15 +167,15 @@ def inner_line_pairs(
 
 
 def _turns_most(dot: np.ndarray, axis: int) -> np.ndarray:
-    """Pair image: pairs turning at least as much as the pairs before and after them along ``axis``.
+    """Pair image: pairs turning more than the pair before and at least as much as the pair after them.
 
     (Non-maximum suppression, as in Canny: a continued line stays one pair wide
     instead of spreading over a gently curved band.)"""
     keep = np.ones(dot.shape, bool)
     if dot.shape[axis] > 1:
         a, b = nb.first(dot, axis), nb.second(dot, axis)
-        nb.second(keep, axis)[...] &= b <= a  # at least the turn of the pair before
-        nb.first(keep, axis)[...] &= a <= b  # and of the pair after
+        nb.second(keep, axis)[...] &= b < a  # more than the turn of the pair before (one of a run of equals)
+        nb.first(keep, axis)[...] &= a <= b  # and at least that of the pair after
     return keep
 
 
