@@ -37,7 +37,10 @@ style ``hatch`` needs three things:
      row the style reads BEYOND the shared work (shading and lines already count
      their own rows); 0 if it only combines shared results pixel by pixel.  Get
      it wrong and ``tests/core/test_strips.py`` fails: strips must give exactly
-     the picture computed whole.
+     the picture computed whole.  (Optionally ``halo(params) -> int`` instead:
+     the rows the strips need in all, for a style that combines the shading and
+     the lines pixel by pixel, as toon does; the lines are computed on a window
+     of their own, ``line_rows(params)`` around each strip.)
 3. The module's name added to the import of style modules below
    (``from . import hatch, pen, sketch, toon``), so that it registers itself.
 
