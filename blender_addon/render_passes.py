@@ -620,7 +620,10 @@ def _run_denoise_compositor(path: Path, layer_name, lights, albedo, normal, size
             if normal is not None:
                 tree.links.new(_output(source, normal), denoiser.inputs["Normal"])
             tree.links.new(denoiser.outputs[0], socket)
-        result = bpy.ops.render.render(scene=scene.name)
+        try:
+            result = bpy.ops.render.render(scene=scene.name)
+        except RuntimeError as error:
+            raise RenderSetupError(f"Denoising the light of {path.name} failed: {error}") from None
         if "FINISHED" not in result:
             raise RenderSetupError(f"Denoising {path.name} was cancelled ({', '.join(sorted(result))})")
     finally:

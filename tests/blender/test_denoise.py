@@ -227,6 +227,10 @@ def test_only_the_light_channels_change_and_the_time_is_reported(renders):
     header = read_exr(denoised, header_only=True).header
     assert float(header["toonDenoiseSeconds"]) == pytest.approx(denoised.denoise_seconds, abs=1e-3)
     assert "toonDenoiseSeconds" not in read_exr(raw, header_only=True).header
+    ours, theirs = read_exr(denoised, header_only=True), read_exr(raw, header_only=True)
+    crypto = {k: v for k, v in ours.header.items() if k.startswith("cryptomatte/")}
+    assert crypto and crypto == {k: v for k, v in theirs.header.items() if k.startswith("cryptomatte/")}
+    assert ours.chunk_counts == theirs.chunk_counts  # the same parts (5.x: one per pass; 4.x: one)
     a, b = read_exr(denoised).channels, read_exr(raw).channels
     assert list(a) == list(b)  # same channels, same layout
     light = {n for n in a if any(f".{p}." in n for p in ("Diffuse Direct", "Diffuse Indirect", "DiffDir", "DiffInd"))}

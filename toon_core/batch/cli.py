@@ -32,7 +32,8 @@ from .style_flags import add_style_arguments, all_parameter_specs, style_params_
 from .work import StylizeWork
 
 USAGE_ERROR = USAGE  # older names
-ROLES_SHOWN = ("depth", "normal", "albedo", "light", "alpha", "object_index")
+ROLES_SHOWN = ("depth", "normal", "albedo", "light", "alpha", "object_index", "emission", "object_id",
+               "material_id")
 
 
 # ----------------------------------------------------------------------------
@@ -185,7 +186,9 @@ def add_read_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pass", dest="pass_", action="append", default=[], metavar="ROLE=NAME",
                         help="channel for a role in files from other renderers, e.g. --pass depth=Z "
                              "--pass normal=N (a prefix of .X/.Y/.Z or .R/.G/.B); roles: depth, normal, "
-                             "albedo, light, alpha, object_index")
+                             "albedo, light, alpha, object_index, emission, object_id, material_id "
+                             "(object_id/material_id: an id channel, or a Cryptomatte type such as "
+                             "crypto_object)")
     parser.add_argument("--normal-space", choices=("world", "camera"), default="world",
                         help="space of the normal pass (Blender: world)")
     parser.add_argument("--max-pixels", type=_count, default=DEFAULT_MAX_PIXELS, metavar="N",
