@@ -248,6 +248,10 @@ def main(argv=None) -> int:
             row.append(f"{value:.4f} {'ok' if ok else 'NO'}" if "islands" not in name else f"{value:.2f} {'ok' if ok else 'NO'}")
         print(f"{label:32}" + "".join(f"{cell:>18}" for cell in row))
 
+    own = small_islands(light_bands(reference, params.light_smoothing, params.layers), fg) / fg.sum() * 1e4
+    print(f"{'the reference itself':32}{'':54}{own:>15.2f}   "
+          "(band edges along slow gradients: islands no noise makes)")
+
     toon_core.write_image(args.cache / f"toon_{size}_reference.png", toon_core.stylize(reference, params))
     toon_core.write_image(args.cache / f"toon_{size}_fast.png", toon_core.stylize(toon_core.read_passes(fast), params))
     toon_core.write_image(args.cache / f"toon_{size}_raw.png", toon_core.stylize(toon_core.read_passes(raw), params))
