@@ -642,19 +642,32 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
         ), params))
     for layer in layers:
         np.maximum(ink, layer, out=ink)
+    # every channel at once: base + coverage x step, RGBA (paper + (ink - paper) x coverage, alpha 1;
+    # transparent: the ink colour, alpha the coverage)
     ink_colour, paper_colour = params.ink_colour, params.paper_colour
-    for c in range(3):
-        if params.transparent:
-            out[..., c] = ink_colour[c]
-        else:  # paper + (ink - paper) x coverage
-            np.multiply(ink, np.float32(ink_colour[c] - paper_colour[c]), out=out[..., c])
-            out[..., c] += np.float32(paper_colour[c])
-    out[..., 3] = ink if params.transparent else 1.0
+    if params.transparent:
+        base, step = (*ink_colour, 0.0), (0.0, 0.0, 0.0, 1.0)
+    else:
+        base, step = (*paper_colour, 1.0), (*(i - p for i, p in zip(ink_colour, paper_colour)), 0.0)
+    base, step = np.array(base, np.float32), np.array(step, np.float32)
+    flat = out.reshape(-1, 4) if out.flags.c_contiguous else None
+    if flat is None:  # a view: channel by channel
+        for c in range(4):
+            np.multiply(ink, step[c], out=out[..., c])
+            out[..., c] += base[c]
+        return
+    np.multiply(ink.reshape(-1, 1), step, out=flat)
+    flat += base
 
 
-def neighbourhood(params: HatchParams) -> int:
-    """Rows read beyond the shared work: one each side for the depth steps (and the contours' pairs)."""
-    return 2
+def halo(params: HatchParams) -> int:
+    """Rows a strip needs in all: the shading's (as the toon's; the strokes' depth steps read one row
+    each side, within that; the lines have a window of their own).  The contours (the pen's pairs of
+    the shading) look as far as the shared work and two rows more."""
+    if params.contours:
+        from .stylize import shared_rows
+        return shared_rows(params) + 2
+    return params.light_smoothing + 6
 
 
-register_style(HatchParams, draw=draw, neighbourhood=neighbourhood)
+register_style(HatchParams, draw=draw, halo=halo)
