@@ -178,17 +178,34 @@ def direction_angles(angle: float) -> tuple[float, float, float]:
     return (angle, angle + 90.0, angle + 45.0)
 
 
-def _box(distance: np.ndarray, width: np.ndarray) -> np.ndarray:
-    """Coverage of a pixel (a unit box) whose centre is ``distance`` >= 0 px from a stroke ``width`` px wide.
+def _strokes(phase: np.ndarray, period, coverage: np.ndarray, thinning: np.ndarray | None = None) -> np.ndarray:
+    """Ink of strokes at the whole values of ``phase`` (1-D float32, overwritten); see :func:`stroke_ink`.
 
-    Exactly the overlap of [distance - 1/2, distance + 1/2] with [-width/2, width/2]:
-    ``clip(width/2 + 1/2 - distance, 0, min(width, 1))``.  Overwrites ``distance``.
+    ``thinning`` = 1 - odd_weight.  Each pixel sees only its nearest stroke (coverages
+    stay below half a period): its distance is |phase - rint(phase)| periods, and its
+    width ``(1 - q) w`` for an odd stroke, ``(1 + q) w`` for an even one (``w`` =
+    coverage x period): the parity of rint(phase), as an int32, sets the sign bit of q.
+    The pixel (a unit box) overlaps the stroke by ``clip(width/2 + 1/2 - distance, 0, min(width, 1))``.
     """
-    covered = np.negative(distance, out=distance)
-    covered += width * np.float32(0.5)
-    covered += np.float32(0.5)
-    np.maximum(covered, np.float32(0), out=covered)
-    return np.minimum(covered, np.minimum(width, np.float32(1)), out=covered)
+    nearest = np.rint(phase)
+    phase -= nearest
+    np.abs(phase, out=phase)
+    distance = np.multiply(phase, period, out=phase)
+    width = np.multiply(coverage, period)
+    if thinning is not None:
+        with np.errstate(invalid="ignore"):  # phases beyond int32 have no precision left anyway
+            parity = nearest.astype(np.int32)
+        np.bitwise_and(parity, np.int32(1), out=parity)
+        np.left_shift(parity, np.int32(31), out=parity)
+        signed = np.bitwise_xor(thinning.view(np.int32), parity, out=parity).view(np.float32)
+        signed += np.float32(1)
+        width *= signed
+    ink = np.multiply(width, np.float32(0.5), out=nearest)
+    ink += np.float32(0.5)
+    ink -= distance
+    np.maximum(ink, np.float32(0), out=ink)
+    np.minimum(width, np.float32(1), out=width)
+    return np.minimum(ink, width, out=ink)
 
 
 def stroke_ink(
@@ -207,31 +224,13 @@ def stroke_ink(
         (every stroke alike).  Towards 0 the odd strokes thin out and the even
         ones widen, keeping the coverage, until only every other stroke is left.
     """
-    scaled = coverage * period  # a stroke's width when all are alike
-    if odd_weight is None:
-        distance = phase - np.rint(phase)
-        np.abs(distance, out=distance)
-        distance *= period
-        ink = _box(distance, scaled)
-    else:
-        # Periods to the nearest even stroke, in [0, 1]: the nearest stroke is odd past 1/2.
-        from_even = np.rint(phase * np.float32(0.5))
-        from_even *= np.float32(-2)
-        from_even += phase
-        np.abs(from_even, out=from_even)
-        odd = from_even > np.float32(0.5)
-        width = scaled * odd_weight  # odd strokes ...
-        even = scaled * np.float32(2)
-        even -= width  # ... and even ones, together the same ink
-        np.copyto(width, even, where=~odd)
-        # the distance to the nearest stroke; coverages stay below 1/2 of a period,
-        # so the stroke beyond it never reaches this pixel
-        from_even -= np.float32(0.5)
-        np.abs(from_even, out=from_even)
-        distance = np.subtract(np.float32(0.5), from_even, out=from_even)
-        distance *= period
-        ink = _box(distance, width)
-    return np.minimum(ink, np.float32(1), out=ink)
+    phase = np.array(phase, np.float32).reshape(-1)
+    shape = np.shape(coverage)
+    coverage = np.asarray(coverage, np.float32).reshape(-1)
+    period = period if np.isscalar(period) else np.asarray(period, np.float32).reshape(-1)
+    thinning = None if odd_weight is None else np.subtract(
+        np.float32(1), np.asarray(odd_weight, np.float32)).reshape(-1)
+    return _strokes(phase, period, coverage, thinning).reshape(shape)
 
 
 def screen_phase(shape: tuple[int, int], angle: float, spacing: float, *, origin=(0, 0)) -> np.ndarray:
@@ -250,37 +249,28 @@ def screen_phase(shape: tuple[int, int], angle: float, spacing: float, *, origin
     return cols.astype(np.float32)[None, :] + rows.astype(np.float32)[:, None]
 
 
-def screen_phase_at(pixels: np.ndarray, width: int, angle: float, spacing: float, *, origin=(0, 0)) -> np.ndarray:
-    """:func:`screen_phase` at flat pixel indices of an image ``width`` pixels wide."""
-    rows, cols = np.divmod(pixels, width)
-    normal = math.radians(angle + 90.0)
-    phase = (cols + origin[1]) * (math.cos(normal) / spacing)
-    phase += (rows + origin[0]) * (-math.sin(normal) / spacing)
-    phase -= np.floor(phase)  # whole periods removed in float64
-    return phase.astype(np.float32)
-
-
 def _one_sided_steps(z: np.ndarray, out_cols: np.ndarray, out_rows: np.ndarray) -> None:
     """Per-pixel depth step to a neighbour, along columns and rows: of the two one-sided steps, the smaller.
 
     Across a depth jump the other side is taken, so a surface never borrows its
     neighbour's slope (one-sided at the borders).  Written into ``out_cols`` and ``out_rows``.
     """
-    for out, step in ((out_cols, np.diff(z, axis=1)), (out_rows, np.diff(z, axis=0))):
-        n = z.shape[1] if out is out_cols else z.shape[0]
-        if n < 2:
+    for out, axis in ((out_cols, 1), (out_rows, 0)):
+        if z.shape[axis] < 2:
             out[...] = 0
             continue
-        if out is out_cols:
+        step = np.diff(z, axis=axis)
+        size = np.abs(step)
+        if axis == 1:
             first, last, inner = out[:, :1], out[:, -1:], out[:, 1:-1]
             head, tail, forward, backward = step[:, :1], step[:, -1:], step[:, 1:], step[:, :-1]
+            smaller = np.less(size[:, 1:], size[:, :-1])
         else:
             first, last, inner = out[:1], out[-1:], out[1:-1]
             head, tail, forward, backward = step[:1], step[-1:], step[1:], step[:-1]
+            smaller = np.less(size[1:], size[:-1])
         first[...] = head
         last[...] = tail
-        size = np.abs(step)
-        smaller = (size[:, 1:] < size[:, :-1]) if out is out_cols else (size[1:] < size[:-1])
         np.copyto(inner, backward)
         np.copyto(inner, forward, where=smaller)
 
@@ -330,15 +320,16 @@ class SurfaceFrame:
             self.full_steps = {name: tuple(np.gradient(c, axis=axis).astype(np.float32) for axis in (1, 0))
                                for name, c in self.full.items()}
 
-    def at(self, pixels: np.ndarray) -> dict:
-        """What :meth:`phase` needs at flat ``pixels`` (1-D int array), as 1-D float32 arrays or scalars."""
-        z = np.take(self.z, pixels)
-        base = {"z": z, "z_cols": np.take(self.z_cols, pixels), "z_rows": np.take(self.z_rows, pixels)}
-        rows, cols = np.divmod(pixels, self.shape[1])
+    def at(self, chosen: np.ndarray) -> dict:
+        """What :meth:`phase` needs at the ``chosen`` pixels ((h, w) bool), as 1-D float32 arrays or scalars."""
+        z = self.z[chosen]
+        base = {"z": z, "z_cols": self.z_cols[chosen], "z_rows": self.z_rows[chosen]}
         if self.separable:
             for name, table in (("ax", self.columns), ("bx", self.columns), ("ay", self.rows), ("by", self.rows)):
                 value = table[name]
-                base[name] = value if np.isscalar(value) else np.take(value, cols if name[1] == "x" else rows)
+                if not np.isscalar(value):  # per column or per row, spread over the image
+                    value = np.broadcast_to(value[None, :] if name[1] == "x" else value[:, None], self.shape)[chosen]
+                base[name] = value
             step = self.steps
             base["x_cols"] = _affine(z, step["ax"], step["bx"])
             base["x_rows"] = None
@@ -346,11 +337,11 @@ class SurfaceFrame:
             base["y_rows"] = _affine(z, step["ay"], step["by"])
         else:
             for name in ("ax", "bx", "ay", "by"):
-                base[name] = np.take(self.full[name], pixels)
+                base[name] = self.full[name][chosen]
             for axis_name in ("x", "y"):
                 (a_cols, a_rows), (b_cols, b_rows) = self.full_steps["a" + axis_name], self.full_steps["b" + axis_name]
-                base[axis_name + "_cols"] = z * np.take(a_cols, pixels) + np.take(b_cols, pixels)
-                base[axis_name + "_rows"] = z * np.take(a_rows, pixels) + np.take(b_rows, pixels)
+                base[axis_name + "_cols"] = z * a_cols[chosen] + b_cols[chosen]
+                base[axis_name + "_rows"] = z * a_rows[chosen] + b_rows[chosen]
         return base
 
     def phase(self, direction, base: dict):
@@ -420,26 +411,41 @@ def _weighted(terms, constant=None):
         else:
             out = np.add(out, term, out=out)
     if constant is not None:
-        out = constant if out is None else out + constant
+        if out is None or np.isscalar(out):
+            out = constant if out is None else out + constant
+        else:
+            out += constant
     return out
 
 
 def level_of_detail(gradient: np.ndarray, spacing: float):
-    """(scale, period, odd_weight) per pixel from a stroke coordinate's screen gradient (units/px).
+    """(scale, period, thinning) per pixel from a stroke coordinate's screen gradient (units/px, float32).
 
     The world period is ``1 / scale``, a power of two of scene units, chosen so
     that its on-screen ``period`` (px) lies in (spacing / sqrt 2, spacing * sqrt 2];
-    ``odd_weight`` thins every other stroke out over the upper half of the octave
-    (where the period is below ``spacing``), so the next level, twice the period,
-    takes over without a jump.
+    ``thinning`` (1 - the odd strokes' weight, see :func:`stroke_ink`) thins every
+    other stroke out over the upper half of the octave (where the period is below
+    ``spacing``), so the next level, twice the period, takes over without a jump.
+
+    gradient * spacing * sqrt 2 = m * 2^e with m in [0.5, 1) (``np.frexp``), read
+    from the float32 bits: the level is e - 1, so scale = 2^(1 - e) has the biased
+    exponent 254 - (e + 126); m is the mantissa bits under the exponent of 0.5.
+    A zero gradient draws the finest level (m = 0.5, scale 2), as frexp(0) would.
     """
-    # gradient * spacing * sqrt 2 = m * 2^e, m in [0.5, 1): the level is e - 1.
-    mantissa, exponent = np.frexp(gradient * np.float32(spacing * math.sqrt(2.0)))
-    np.maximum(mantissa, np.float32(0.5), out=mantissa)  # a zero gradient: the finest level drawn
-    scale = np.ldexp(np.float32(1), np.subtract(1, exponent, out=exponent)).astype(np.float32, copy=False)
+    mantissa = np.multiply(gradient, np.float32(spacing * math.sqrt(2.0)))
+    bits = mantissa.view(np.int32)
+    exponent = np.bitwise_and(bits, np.int32(0x7F800000))
+    flat = exponent == 0
+    np.bitwise_and(bits, np.int32(0x007FFFFF), out=bits)
+    np.bitwise_or(bits, np.int32(0x3F000000), out=bits)
+    scale = np.subtract(np.int32(0x7F000000), exponent, out=exponent).view(np.float32)
+    if flat.any():
+        scale[flat] = 2
+        mantissa[flat] = 0.5
     period = np.divide(np.float32(spacing / math.sqrt(2.0)), mantissa)  # = 2^(e-1) / gradient
-    odd_weight = np.minimum(np.float32(4) - np.float32(4) * mantissa, np.float32(1), out=mantissa)
-    return scale, period, odd_weight
+    thinning = np.multiply(mantissa, np.float32(4), out=mantissa)  # 1 - min(4 - 4 m, 1)
+    thinning -= np.float32(3)
+    return scale, period, np.maximum(thinning, np.float32(0), out=thinning)
 
 
 def surface_directions(angle: float):
@@ -470,18 +476,64 @@ FACING_RANGE = (0.2, 0.45)
 
 def _anchored_ink(surface: SurfaceFrame, direction, coverage, spacing: float, base: dict) -> np.ndarray:
     coordinate, offset, gradient = surface.phase(direction, base)
-    scale, period, odd_weight = level_of_detail(gradient, spacing)
+    scale, period, thinning = level_of_detail(gradient, spacing)
     # The camera's own offset, reduced in float64 so far-away cameras keep their
     # precision; modulo a power of two (of scene units) at least twice any level's
     # period, so every level keeps its odd and even strokes.
     coordinate += np.float32(math.fmod(offset, OFFSET_MODULUS))
     coordinate *= scale
-    return stroke_ink(coordinate, period, coverage, odd_weight=odd_weight)
+    return _strokes(coordinate, period, coverage, thinning)
 
 
 def _sliced(base: dict, part) -> dict:
-    """``base`` at a slice or an index array of its pixels."""
+    """``base`` at a slice, an index array or a bool mask of its pixels."""
     return {k: (v if v is None or np.isscalar(v) else v[part]) for k, v in base.items()}
+
+
+def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: float, *,
+               white_threshold: float, cross_level_1: float, cross_level_2: float):
+    """:func:`direction_coverages` of 1-D pixels, each direction on the pixels it covers.
+
+    Returns (c1, c2, c3, second, third): c1 on every pixel; ``second`` (bool, per
+    pixel) the pixels below ``cross_1`` and c2 on them; ``third`` (bool, per pixel
+    of ``second``) those below ``cross_2`` and c3 on them.  c2, c3, second, third
+    are None when no pixel is that dark.  The arithmetic of
+    :func:`sorted_direction_coverages`, so the same numbers.
+    """
+    d1 = float(tone_darkness(np.float32(cross_level_1), white_threshold=white_threshold))
+    d2 = max(float(tone_darkness(np.float32(cross_level_2), white_threshold=white_threshold)), d1)
+    a, b1 = (np.float32(v) for v in FIRST_SLOPES)
+    one = np.float32(1)
+    first = darkness.copy()
+    second = np.less(tone, np.float32(cross_1))
+    if not second.any():
+        return first, None, None, None, None
+    reached = darkness[second]
+    first_2 = reached - np.float32(d1)
+    first_2 *= a
+    first_2 += np.float32(d1)
+    c2 = np.divide(one - reached, one - first_2)
+    np.subtract(one, c2, out=c2)
+    third = np.less(tone[second], np.float32(cross_2))
+    c3 = None
+    if third.any():
+        darkest = reached[third]
+        dark = darkest - np.float32(d2)
+        first_there = d1 + FIRST_SLOPES[0] * (d2 - d1)
+        second_there = 1 - (1 - d2) / (1 - first_there)
+        first_3 = np.float32(first_there) + b1 * dark
+        second_3 = np.float32(second_there) + np.float32(SECOND_SLOPE) * dark
+        c3 = (one - first_3) * (one - second_3)
+        np.divide(one - darkest, c3, out=c3)
+        np.subtract(one, c3, out=c3)
+        np.maximum(c3, np.float32(0), out=c3)
+        first_2[third] = first_3
+        c2[third] = second_3
+    else:
+        third = None
+    first[second] = first_2
+    np.maximum(c2, np.float32(0), out=c2)
+    return first, c2, c3, second, third
 
 
 def hatch_ink(
@@ -514,64 +566,77 @@ def hatch_ink(
         (see :func:`surface_directions`); None counts every surface as facing.
     origin : (row, column) of this image in the whole frame (screen space only).
     """
-    height, width = intensity.shape
-    ink = np.zeros(height * width, np.float32)
+    ink = np.zeros(intensity.shape, np.float32)
     cross_1 = min(cross_level_1, white_threshold)
     cross_2 = min(cross_level_2, cross_1)
-    # The pixels that get ink, darkest tones first: directions 3 and 2 then draw
-    # on leading runs of them (no gathering per direction).
-    buckets = [
-        drawable & (intensity < np.float32(cross_2)),
-        drawable & (intensity >= np.float32(cross_2)) & (intensity < np.float32(cross_1)),
-        drawable & (intensity >= np.float32(cross_1)) & (intensity < np.float32(white_threshold)),
-    ]
-    found = [np.flatnonzero(b) for b in buckets]
-    pixels = np.concatenate(found)
-    if pixels.size == 0:
-        return ink.reshape(height, width)
-    leading = {0: pixels.size, 1: found[0].size + found[1].size, 2: found[0].size}  # direction -> run
-    darkness = tone_darkness(np.take(intensity, pixels), white_threshold=white_threshold)
-    coverages = sorted_direction_coverages(darkness, (leading[2], leading[1]), white_threshold=white_threshold,
+    # Everything runs on the pixels that get ink (bool masks: compressing is cheap),
+    # direction 2 on those of them below cross_1, direction 3 on those of these below cross_2.
+    inked = np.less(intensity, np.float32(white_threshold))
+    inked &= drawable
+    tone_1 = intensity[inked]
+    if tone_1.size == 0:
+        return ink
+    darkness = tone_darkness(tone_1, white_threshold=white_threshold)
+    c1, c2, c3, second, third = _coverages(darkness, tone_1, cross_1, cross_2, white_threshold=white_threshold,
                                            cross_level_1=cross_level_1, cross_level_2=cross_level_2)
-    base = surface.at(pixels) if surface is not None else None
-    grazing_weight = None
-    if surface is not None and facing is not None:
-        low, high = FACING_RANGE
-        grazing_weight = np.clip((np.float32(high) - np.take(facing, pixels)) * np.float32(1 / (high - low)),
-                                 np.float32(0), np.float32(1))
-    paper = np.ones(pixels.size, np.float32)
-    for number, ((facing_normal, grazing_normal), angle_i, coverage) in enumerate(zip(
-            surface_directions(angle), direction_angles(angle), coverages)):
-        run = slice(0, leading[number])
-        if coverage is None or run.stop == 0:
-            continue
-        coverage = coverage[run]
-        if surface is None:
-            ink_i = stroke_ink(screen_phase_at(pixels[run], width, angle_i, spacing, origin=origin),
-                               np.float32(spacing), coverage)
-            np.subtract(np.float32(1), ink_i, out=ink_i)
-            paper[run] *= ink_i
-            continue
-        weight = None if number == 0 or grazing_weight is None else grazing_weight[run]
-        if weight is not None and not weight.any():
-            weight = None
-        facing_share = coverage if weight is None else coverage * (np.float32(1) - weight)
-        ink_i = _anchored_ink(surface, facing_normal, facing_share, spacing, _sliced(base, run))
-        np.subtract(np.float32(1), ink_i, out=ink_i)
-        paper[run] *= ink_i
-        if weight is not None and grazing_normal is not None:  # the grazing strokes take the rest
-            chosen = np.flatnonzero(weight)
-            share = coverage[chosen] * weight[chosen]
-            third = coverages[2]
-            if number == 1 and third is not None:  # and direction 3's share there (see surface_directions)
-                inside = chosen[chosen < leading[2]]
-                share[:inside.size] = np.float32(1) - (np.float32(1) - share[:inside.size]) * (
-                    np.float32(1) - third[inside] * weight[inside])
-            ink_i = _anchored_ink(surface, grazing_normal, share, spacing, _sliced(base, chosen))
-            np.subtract(np.float32(1), ink_i, out=ink_i)
-            paper[chosen] *= ink_i
-    np.put(ink, pixels, np.subtract(np.float32(1), paper, out=paper))
-    return ink.reshape(height, width)
+    coverages = (c1, c2, c3)
+    angles = direction_angles(angle)
+    if surface is None:
+        def strokes(number, coverage, chosen):
+            phase = screen_phase(intensity.shape, angles[number], spacing, origin=origin)[inked]
+            for part in chosen:
+                phase = phase[part]
+            return _strokes(phase, np.float32(spacing), coverage)
+        paper = np.subtract(np.float32(1), strokes(0, c1, ()))
+        if second is not None:
+            paper_2 = paper[second]
+            paper_2 *= np.subtract(np.float32(1), strokes(1, c2, (second,)))
+            if third is not None:
+                paper_3 = paper_2[third]
+                paper_3 *= np.subtract(np.float32(1), strokes(2, c3, (second, third)))
+                paper_2[third] = paper_3
+            paper[second] = paper_2
+        ink[inked] = np.subtract(np.float32(1), paper, out=paper)
+        return ink
+    normals = surface_directions(angle)
+    base = surface.at(inked)
+    paper = np.subtract(np.float32(1), _anchored_ink(surface, normals[0][0], c1, spacing, base))
+    if second is not None:
+        base_2 = _sliced(base, second)
+        weight = None
+        if facing is not None:
+            low, high = FACING_RANGE
+            weight = facing[inked][second]
+            weight = np.subtract(np.float32(high), weight, out=weight)
+            weight *= np.float32(1 / (high - low))
+            np.clip(weight, np.float32(0), np.float32(1), out=weight)
+            if not weight.any():
+                weight = None
+        paper_2 = paper[second]
+        share = c2 if weight is None else c2 * (np.float32(1) - weight)
+        paper_2 *= np.subtract(np.float32(1), _anchored_ink(surface, normals[1][0], share, spacing, base_2))
+        if weight is not None:  # the grazing strokes take the rest, and direction 3's share there
+            grazing = weight > 0
+            share = c2[grazing] * weight[grazing]
+            if third is not None:
+                both = grazing & third
+                if both.any():
+                    inside = both[grazing]
+                    extra = c3[grazing[third]] * weight[both]
+                    share[inside] = np.float32(1) - (np.float32(1) - share[inside]) * (np.float32(1) - extra)
+            ink_g = _anchored_ink(surface, normals[1][1], share, spacing, _sliced(base_2, grazing))
+            paper_g = paper_2[grazing]
+            paper_g *= np.subtract(np.float32(1), ink_g, out=ink_g)
+            paper_2[grazing] = paper_g
+        if third is not None:
+            share = c3 if weight is None else c3 * (np.float32(1) - weight[third])
+            paper_3 = paper_2[third]
+            paper_3 *= np.subtract(np.float32(1), _anchored_ink(surface, normals[2][0], share, spacing,
+                                                                  _sliced(base_2, third)))
+            paper_2[third] = paper_3
+        paper[second] = paper_2
+    ink[inked] = np.subtract(np.float32(1), paper, out=paper)
+    return ink
 
 
 # The hatch style's entry in the style table (see toon_core/styles/stylize.py).
@@ -642,22 +707,25 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
         ), params))
     for layer in layers:
         np.maximum(ink, layer, out=ink)
-    # every channel at once: base + coverage x step, RGBA (paper + (ink - paper) x coverage, alpha 1;
-    # transparent: the ink colour, alpha the coverage)
+    # each channel is base + coverage x step: RGB paper + (ink - paper) x coverage and alpha 1, or
+    # (transparent) the ink colour and alpha the coverage; channels alike are computed once
     ink_colour, paper_colour = params.ink_colour, params.paper_colour
     if params.transparent:
         base, step = (*ink_colour, 0.0), (0.0, 0.0, 0.0, 1.0)
     else:
         base, step = (*paper_colour, 1.0), (*(i - p for i, p in zip(ink_colour, paper_colour)), 0.0)
-    base, step = np.array(base, np.float32), np.array(step, np.float32)
-    flat = out.reshape(-1, 4) if out.flags.c_contiguous else None
-    if flat is None:  # a view: channel by channel
-        for c in range(4):
-            np.multiply(ink, step[c], out=out[..., c])
-            out[..., c] += base[c]
-        return
-    np.multiply(ink.reshape(-1, 1), step, out=flat)
-    flat += base
+    planes = {}
+    for c in range(4):
+        b, k = np.float32(base[c]), np.float32(step[c])
+        if k == 0:
+            out[..., c] = b
+            continue
+        if (b, k) not in planes:
+            plane = ink if k == 1 and b == 0 else np.multiply(ink, k)
+            if b != 0:
+                plane += b
+            planes[b, k] = plane
+        out[..., c] = planes[b, k]
 
 
 def halo(params: HatchParams) -> int:
