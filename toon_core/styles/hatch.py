@@ -671,10 +671,7 @@ def surface_frame(passes) -> tuple[SurfaceFrame, np.ndarray] | None:
     else:  # |n . view axis| with world normals: the view axis is the camera's z column
         axis = passes.world_to_camera[:3, 2].astype(np.float64)
         axis /= max(np.linalg.norm(axis), 1e-30)
-        n = passes.normal
-        facing = n[..., 0] * np.float32(axis[0])
-        facing += n[..., 1] * np.float32(axis[1])
-        facing += n[..., 2] * np.float32(axis[2])
+        facing = np.matmul(passes.normal, axis.astype(np.float32))  # contiguous, unlike per channel
         np.abs(facing, out=facing)
     frame = SurfaceFrame(passes.depth, passes.world_to_camera, frame_ndc,
                          origin=passes.origin, frame_shape=frame_shape, foreground=passes.foreground)
