@@ -45,7 +45,7 @@ import time
 import traceback
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Iterator, Mapping, Sequence
+from typing import Iterator, Sequence
 
 from toon_core.batch.jobs import FAILED, INTERRUPTED, USAGE, FrameJob, FrameResult, Tally, frame_jobs, skip_existing
 from toon_core.batch.progress import Progress
@@ -531,14 +531,10 @@ class RenderSettings:
                    supersample=options.supersample,
                    view_layer=view_layer.name if view_layer is not None else options.view_layer)
 
-    def keywords(self, render_frame_passes) -> dict:
-        """Keyword arguments for ``render_frame_passes``, leaving out those it does not take."""
-        import inspect
-
-        accepted = inspect.signature(render_frame_passes).parameters
-        wanted = {"samples": self.samples, "view_layer": self.view_layer, "denoise": self.denoise,
-                  "denoise_light": self.denoise_light, "supersample": self.supersample}
-        return {name: value for name, value in wanted.items() if name in accepted}
+    def keywords(self) -> dict:
+        """Keyword arguments for ``render_frame_passes``."""
+        return {"samples": self.samples, "view_layer": self.view_layer, "denoise": self.denoise,
+                "denoise_light": self.denoise_light, "supersample": self.supersample}
 
 
 def _render_each(jobs, scene, settings: RenderSettings, timings, interrupt: Interrupt, *,
@@ -547,7 +543,7 @@ def _render_each(jobs, scene, settings: RenderSettings, timings, interrupt: Inte
     runner stylizes the one before meanwhile); a failed render becomes a failed result."""
     from . import render_passes
 
-    keywords = settings.keywords(render_passes.render_frame_passes)
+    keywords = settings.keywords()
     for job in jobs:
         if interrupt.requested:
             return
@@ -557,7 +553,7 @@ def _render_each(jobs, scene, settings: RenderSettings, timings, interrupt: Inte
             yield job
             continue
         try:
-            info = render_passes.render_frame_passes(scene, job.source, frame=job.frame, **keywords)
+            written = render_passes.render_frame_passes(scene, job.source, frame=job.frame, **keywords)
         except Exception as error:  # noqa: BLE001 - report the frame, go on with the next
             if interrupt.requested:  # the render was cancelled by Ctrl-C
                 return
@@ -566,19 +562,17 @@ def _render_each(jobs, scene, settings: RenderSettings, timings, interrupt: Inte
             continue
         if interrupt.requested:  # Ctrl-C came during this render: stop before stylizing it
             return
-        timings[job.frame] = _render_timings(info, time.perf_counter() - started)
+        timings[job.frame] = _render_timings(written, time.perf_counter() - started)
         yield job
 
 
-def _render_timings(info, seconds: float) -> dict[str, float]:
-    """``{"render": s}`` plus the denoise time if ``render_frame_passes`` reported one."""
-    timings = {"render": seconds}
-    denoise = getattr(info, "denoise_seconds", None)
-    if denoise is None and isinstance(info, Mapping):
-        denoise = info.get("denoise_seconds")
-    if denoise:
-        timings["denoise"] = float(denoise)
-    return timings
+def _render_timings(written, seconds: float) -> dict[str, float]:
+    """``{"render": s, "denoise": s}``: the light denoising's share (``render_frame_passes``
+    reports it as ``denoise_seconds``) shown on its own, when there was any."""
+    denoise = float(getattr(written, "denoise_seconds", 0.0) or 0.0)
+    if denoise <= 0.0:
+        return {"render": seconds}
+    return {"render": max(0.0, seconds - denoise), "denoise": denoise}
 
 
 @dataclass(frozen=True)

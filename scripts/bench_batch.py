@@ -4,7 +4,7 @@
     python scripts/bench_batch.py [--frames 1-4] [--rounds 2] [--resolution 960 540]
 
 renders frames of ``blend_files/turntable.blend`` through ``bpy`` with the
-batch defaults (its samples, no denoising):
+batch defaults (its samples, no Cycles denoising, the light passes denoised):
 
 1. passes only: ``render_passes.render_frame_passes`` per frame, nothing else;
 2. all four styles: the batch command (``blender_addon.batch``, what
@@ -156,7 +156,7 @@ def main(argv=None) -> int:
     frames = parse_frames(args.frames)
     resolution = tuple(args.resolution)
     print(f"bench_batch: {SCENE.name}, frames {args.frames} ({len(frames)}), "
-          f"{resolution[0]}x{resolution[1]}, {args.samples} samples, no denoising, "
+          f"{resolution[0]}x{resolution[1]}, {args.samples} samples, light passes denoised (the default), "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}", flush=True)
     modes = {
         "passes only": lambda work: passes_only(frames, resolution, args.samples, work),
