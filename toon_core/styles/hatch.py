@@ -79,11 +79,15 @@ def tone_darkness(intensity: np.ndarray, *, white_threshold: float = 0.8) -> np.
     """
     if white_threshold <= 0:
         return np.zeros(np.shape(intensity), np.float32)
-    darkness = np.float32(1) - np.asarray(intensity, np.float32) * np.float32(1 / white_threshold)
-    darkness = np.clip(darkness, np.float32(0), np.float32(1))
+    darkness = np.asarray(np.multiply(np.asarray(intensity, np.float32), np.float32(1 / white_threshold)))
+    np.subtract(np.float32(1), darkness, out=darkness)
+    np.clip(darkness, np.float32(0), np.float32(1), out=darkness)
     darkness *= np.float32(MAX_INK)
     # less than an 8-bit step of ink (a rounding error away from the threshold) is none
-    return np.where(darkness < np.float32(1 / 512), np.float32(0), darkness)
+    faint = darkness < np.float32(1 / 512)
+    if faint.any():
+        darkness[faint] = 0
+    return darkness
 
 
 def direction_coverages(
@@ -330,11 +334,11 @@ class SurfaceFrame:
                 if not np.isscalar(value):  # per column or per row, spread over the image
                     value = np.broadcast_to(value[None, :] if name[1] == "x" else value[:, None], self.shape)[chosen]
                 base[name] = value
-            step = self.steps
-            base["x_cols"] = _affine(z, step["ax"], step["bx"])
+            step = self.steps  # the changes z * a + b, computed by phase (no arrays to gather)
+            base["x_cols"] = (step["ax"], step["bx"])
             base["x_rows"] = None
             base["y_cols"] = None
-            base["y_rows"] = _affine(z, step["ay"], step["by"])
+            base["y_rows"] = (step["ay"], step["by"])
         else:
             for name in ("ax", "bx", "ay", "by"):
                 base[name] = self.full[name][chosen]
@@ -371,7 +375,15 @@ class SurfaceFrame:
         for step, x_change, y_change in (("z_cols", "x_cols", "y_cols"), ("z_rows", "x_rows", "y_rows")):
             g = base[step] * alpha
             for weight, change in ((kx, base[x_change]), (ky, base[y_change])):
-                if weight is not None and change is not None:
+                if weight is None or change is None:
+                    continue
+                if isinstance(change, tuple):  # z * a + b (separable cameras)
+                    a, b = change
+                    if a != 0:
+                        g += base["z"] * (weight * a)
+                    if b != 0:
+                        g += weight * b
+                else:
                     g += change * weight
             g *= g
             gradient = g if gradient is None else np.add(gradient, g, out=gradient)
@@ -487,7 +499,7 @@ def _anchored_ink(surface: SurfaceFrame, direction, coverage, spacing: float, ba
 
 def _sliced(base: dict, part) -> dict:
     """``base`` at a slice, an index array or a bool mask of its pixels."""
-    return {k: (v if v is None or np.isscalar(v) else v[part]) for k, v in base.items()}
+    return {k: (v if v is None or np.isscalar(v) or isinstance(v, tuple) else v[part]) for k, v in base.items()}
 
 
 def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: float, *,
