@@ -40,8 +40,11 @@ Strokes anchored to surfaces (``anchor="surface"`` with the camera known)
 Strokes in screen space (``anchor="screen"`` or no camera)
     The stroke coordinate is the pixel position itself: ``spacing`` px apart.
 
-Everything per stroke runs only on the pixels that get ink, ordered darkest
-first, so the second and third directions work on leading runs of them.
+Everything per stroke runs only on the pixels that get ink, compressed by bool
+masks (cheaper than gathering by index): direction 1 on all of them, direction 2
+on those below the first cross level, direction 3 on those of these below the
+second.  Per pixel, float32 arithmetic only: the level of detail is read from the
+bits of the gradient, a stroke's parity sets a sign bit, no branch or select.
 All arrays (h, w) float32 unless stated; inputs are never modified.
 """
 
@@ -199,8 +202,7 @@ def _strokes(phase: np.ndarray, period, coverage: np.ndarray, thinning: np.ndarr
     if thinning is not None:
         with np.errstate(invalid="ignore"):  # phases beyond int32 have no precision left anyway
             parity = nearest.astype(np.int32)
-        np.bitwise_and(parity, np.int32(1), out=parity)
-        np.left_shift(parity, np.int32(31), out=parity)
+        np.left_shift(parity, np.int32(31), out=parity)  # bit 0 (odd) becomes the sign bit
         signed = np.bitwise_xor(thinning.view(np.int32), parity, out=parity).view(np.float32)
         signed += np.float32(1)
         width *= signed
@@ -396,16 +398,6 @@ def _constant_or(values: np.ndarray):
     return np.float32(values[0]) if np.all(values == values[0]) else values
 
 
-def _affine(z: np.ndarray, a, b):
-    """z * a + b for scalars a and b (None when both are 0)."""
-    if a == 0 and b == 0:
-        return None
-    out = z * a
-    if b != 0:
-        out += b
-    return out
-
-
 def _weighted(terms, constant=None):
     """sum(weight * value) over the terms whose weight and value exist (arrays or scalars), plus ``constant``.
 
@@ -447,11 +439,11 @@ def level_of_detail(gradient: np.ndarray, spacing: float):
     mantissa = np.multiply(gradient, np.float32(spacing * math.sqrt(2.0)))
     bits = mantissa.view(np.int32)
     exponent = np.bitwise_and(bits, np.int32(0x7F800000))
-    flat = exponent == 0
+    flat = (exponent == 0) if exponent.size and exponent.min() == 0 else None
     np.bitwise_and(bits, np.int32(0x007FFFFF), out=bits)
     np.bitwise_or(bits, np.int32(0x3F000000), out=bits)
     scale = np.subtract(np.int32(0x7F000000), exponent, out=exponent).view(np.float32)
-    if flat.any():
+    if flat is not None:
         scale[flat] = 2
         mantissa[flat] = 0.5
     period = np.divide(np.float32(spacing / math.sqrt(2.0)), mantissa)  # = 2^(e-1) / gradient
