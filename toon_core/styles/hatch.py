@@ -326,15 +326,19 @@ class SurfaceFrame:
             self.full_steps = {name: tuple(np.gradient(c, axis=axis).astype(np.float32) for axis in (1, 0))
                                for name, c in self.full.items()}
 
-    def at(self, chosen: np.ndarray) -> dict:
-        """What :meth:`phase` needs at the ``chosen`` pixels ((h, w) bool), as 1-D float32 arrays or scalars."""
-        z = self.z[chosen]
-        base = {"z": z, "z_cols": self.z_cols[chosen], "z_rows": self.z_rows[chosen]}
+    def at(self, chosen: np.ndarray, rows: slice = slice(None)) -> dict:
+        """What :meth:`phase` needs at the ``chosen`` pixels, as 1-D float32 arrays or scalars.
+
+        ``chosen`` : bool, the image's shape, or that of its ``rows`` (a slice).
+        """
+        z = self.z[rows][chosen]
+        base = {"z": z, "z_cols": self.z_cols[rows][chosen], "z_rows": self.z_rows[rows][chosen]}
         if self.separable:
             for name, table in (("ax", self.columns), ("bx", self.columns), ("ay", self.rows), ("by", self.rows)):
                 value = table[name]
                 if not np.isscalar(value):  # per column or per row, spread over the image
-                    value = np.broadcast_to(value[None, :] if name[1] == "x" else value[:, None], self.shape)[chosen]
+                    spread = value[None, :] if name[1] == "x" else value[rows, None]
+                    value = np.broadcast_to(spread, chosen.shape)[chosen]
                 base[name] = value
             step = self.steps  # the changes z * a + b, computed by phase (no arrays to gather)
             base["x_cols"] = (step["ax"], step["bx"])
@@ -343,11 +347,11 @@ class SurfaceFrame:
             base["y_rows"] = (step["ay"], step["by"])
         else:
             for name in ("ax", "bx", "ay", "by"):
-                base[name] = self.full[name][chosen]
+                base[name] = self.full[name][rows][chosen]
             for axis_name in ("x", "y"):
                 (a_cols, a_rows), (b_cols, b_rows) = self.full_steps["a" + axis_name], self.full_steps["b" + axis_name]
-                base[axis_name + "_cols"] = z * a_cols[chosen] + b_cols[chosen]
-                base[axis_name + "_rows"] = z * a_rows[chosen] + b_rows[chosen]
+                base[axis_name + "_cols"] = z * a_cols[rows][chosen] + b_cols[rows][chosen]
+                base[axis_name + "_rows"] = z * a_rows[rows][chosen] + b_rows[rows][chosen]
         return base
 
     def phase(self, direction, base: dict):
@@ -571,6 +575,26 @@ def hatch_ink(
     origin : (row, column) of this image in the whole frame (screen space only).
     """
     ink = np.zeros(intensity.shape, np.float32)
+    # Row blocks of about BLOCK_PIXELS: every temporary of the per-pixel work stays in the cache.
+    block = max(1, BLOCK_PIXELS // max(intensity.shape[1], 1))
+    for start in range(0, intensity.shape[0], block):
+        rows = slice(start, min(start + block, intensity.shape[0]))
+        _hatch_rows(ink, rows, intensity, drawable, spacing=spacing, angle=angle, white_threshold=white_threshold,
+                    cross_level_1=cross_level_1, cross_level_2=cross_level_2, surface=surface, facing=facing,
+                    origin=origin)
+    return ink
+
+
+BLOCK_PIXELS = 65536
+"""Pixels per block of rows in :func:`hatch_ink` (its temporaries, 256 kB each, stay in a 2 MB cache)."""
+
+
+def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_threshold, cross_level_1, cross_level_2,
+                surface, facing, origin) -> None:
+    """:func:`hatch_ink` of the ``rows`` (a slice), written into those rows of ``ink`` (zeros)."""
+    ink = ink[rows]
+    intensity = intensity[rows]
+    drawable = drawable[rows]
     cross_1 = min(cross_level_1, white_threshold)
     cross_2 = min(cross_level_2, cross_1)
     # Everything runs on the pixels that get ink (bool masks: compressing is cheap),
@@ -579,7 +603,7 @@ def hatch_ink(
     inked &= drawable
     tone_1 = intensity[inked]
     if tone_1.size == 0:
-        return ink
+        return
     darkness = tone_darkness(tone_1, white_threshold=white_threshold)
     c1, c2, c3, second, third = _coverages(darkness, tone_1, cross_1, cross_2, white_threshold=white_threshold,
                                            cross_level_1=cross_level_1, cross_level_2=cross_level_2)
@@ -587,7 +611,8 @@ def hatch_ink(
     angles = direction_angles(angle)
     if surface is None:
         def strokes(number, coverage, chosen):
-            phase = screen_phase(intensity.shape, angles[number], spacing, origin=origin)[inked]
+            phase = screen_phase(intensity.shape, angles[number], spacing,
+                                 origin=(origin[0] + rows.start, origin[1]))[inked]
             for part in chosen:
                 phase = phase[part]
             return _strokes(phase, np.float32(spacing), coverage)
@@ -601,16 +626,16 @@ def hatch_ink(
                 paper_2[third] = paper_3
             paper[second] = paper_2
         ink[inked] = np.subtract(np.float32(1), paper, out=paper)
-        return ink
+        return
     normals = surface_directions(angle)
-    base = surface.at(inked)
+    base = surface.at(inked, rows)
     paper = np.subtract(np.float32(1), _anchored_ink(surface, normals[0][0], c1, spacing, base))
     if second is not None:
         base_2 = _sliced(base, second)
         weight = None
         if facing is not None:
             low, high = FACING_RANGE
-            weight = facing[inked][second]
+            weight = facing[rows][inked][second]
             weight = np.subtract(np.float32(high), weight, out=weight)
             weight *= np.float32(1 / (high - low))
             np.clip(weight, np.float32(0), np.float32(1), out=weight)
@@ -640,7 +665,6 @@ def hatch_ink(
             paper_2[third] = paper_3
         paper[second] = paper_2
     ink[inked] = np.subtract(np.float32(1), paper, out=paper)
-    return ink
 
 
 # The hatch style's entry in the style table (see toon_core/styles/stylize.py).
