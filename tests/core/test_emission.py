@@ -43,20 +43,21 @@ def test_emission_mixes_with_diffuse_light_as_full_light_for_its_share():
     np.testing.assert_allclose(lit.lit_colour[0, 1], [0.5, 0.5, 0.5], atol=1e-6)
 
 
-def test_mostly_uncoloured_foreground_warns_once_and_says_what_to_enable():
-    depth = np.full((10, 10), 3.0, np.float32)
-    albedo = np.zeros((10, 10, 3), np.float32)
-    albedo[:3] = 0.5  # 70 % of the foreground has no diffuse colour
-    passes = flat_passes(depth, albedo=albedo, light=np.ones((10, 10, 3), np.float32))
+@pytest.mark.parametrize("size", [10, 600])  # 600 x 600: the large-frame path counts every 4th pixel
+def test_mostly_uncoloured_foreground_warns_once_and_says_what_to_enable(size):
+    depth = np.full((size, size), 3.0, np.float32)
+    albedo = np.zeros((size, size, 3), np.float32)
+    albedo[:size * 3 // 10] = 0.5  # 70 % of the foreground has no diffuse colour
+    passes = flat_passes(depth, albedo=albedo, light=np.ones((size, size, 3), np.float32))
     with pytest.warns(ToonWarning, match=r"70% of the foreground.*Emission.*Passes ▸ Light ▸ Emission") as caught:
         toon_core.stylize_many(passes, {"a": "toon", "b": "pen", "c": "sketch"})
     assert len([w for w in caught if issubclass(w.category, ToonWarning)]) == 1  # once per call
-    coloured = flat_passes(depth, light=np.ones((10, 10, 3), np.float32))
+    coloured = flat_passes(depth, light=np.ones((size, size, 3), np.float32))
     with warnings.catch_warnings():
         warnings.simplefilter("error", ToonWarning)
         toon_core.stylize(coloured, "toon")  # no warning for coloured materials
-        emissive = flat_passes(depth, albedo=albedo, light=np.ones((10, 10, 3), np.float32),
-                               emission=np.full((10, 10, 3), 0.3, np.float32))
+        emissive = flat_passes(depth, albedo=albedo, light=np.ones((size, size, 3), np.float32),
+                               emission=np.full((size, size, 3), 0.3, np.float32))
         toon_core.stylize(emissive, "toon")  # nor when the colour is in the emission pass
 
 
