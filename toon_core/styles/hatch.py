@@ -409,20 +409,20 @@ def _weighted(terms, constant=None):
     """
     out = None
     for weight, value in terms:
-        if weight is None or value is None or (np.isscalar(value) and value == 0):
+        if weight is None or value is None or (not isinstance(value, np.ndarray) and value == 0):
             continue
         term = value * weight
         if out is None:
             out = term
-        elif np.isscalar(out) or np.isscalar(term):
-            out = out + term
-        else:
+        elif isinstance(out, np.ndarray) and isinstance(term, np.ndarray):
             out = np.add(out, term, out=out)
-    if constant is not None:
-        if out is None or np.isscalar(out):
-            out = constant if out is None else out + constant
         else:
+            out = out + term
+    if constant is not None:
+        if isinstance(out, np.ndarray):
             out += constant
+        else:
+            out = constant if out is None else out + constant
     return out
 
 
@@ -495,7 +495,7 @@ def _anchored_ink(surface: SurfaceFrame, direction, coverage, spacing: float, ba
 
 def _sliced(base: dict, part) -> dict:
     """``base`` at a slice, an index array or a bool mask of its pixels."""
-    return {k: (v if v is None or np.isscalar(v) or isinstance(v, tuple) else v[part]) for k, v in base.items()}
+    return {k: (v[part] if isinstance(v, np.ndarray) else v) for k, v in base.items()}
 
 
 def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: float, *,
@@ -632,33 +632,42 @@ def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_thresho
     paper = np.subtract(np.float32(1), _anchored_ink(surface, normals[0][0], c1, spacing, base))
     if second is not None:
         base_2 = _sliced(base, second)
-        weight = None
+        # the pixels (of set 2) whose facing is below FACING_RANGE's top take some grazing strokes
+        grazing = None
         if facing is not None:
             low, high = FACING_RANGE
-            weight = facing[rows][inked][second]
-            weight = np.subtract(np.float32(high), weight, out=weight)
-            weight *= np.float32(1 / (high - low))
-            np.clip(weight, np.float32(0), np.float32(1), out=weight)
-            if not weight.any():
-                weight = None
+            facing_2 = facing[rows][inked][second]
+            grazing = facing_2 < np.float32(high)
+            if grazing.any():
+                weight = np.subtract(np.float32(high), facing_2[grazing])  # per grazing pixel
+                weight *= np.float32(1 / (high - low))
+                np.clip(weight, np.float32(0), np.float32(1), out=weight)
+            else:
+                grazing = None
         paper_2 = paper[second]
-        share = c2 if weight is None else c2 * (np.float32(1) - weight)
+        share = c2
+        if grazing is not None:  # the facing strokes' share (1 - weight) x c2
+            share = c2.copy()
+            share[grazing] = c2[grazing] * (np.float32(1) - weight)
         paper_2 *= np.subtract(np.float32(1), _anchored_ink(surface, normals[1][0], share, spacing, base_2))
-        if weight is not None:  # the grazing strokes take the rest, and direction 3's share there
-            grazing = weight > 0
-            share = c2[grazing] * weight[grazing]
+        if grazing is not None:  # the grazing strokes take the rest, and direction 3's share there
+            share = c2[grazing] * weight
             if third is not None:
-                both = grazing & third
-                if both.any():
-                    inside = both[grazing]
-                    extra = c3[grazing[third]] * weight[both]
+                inside = third[grazing]
+                if inside.any():
+                    extra = c3[grazing[third]] * weight[inside]
                     share[inside] = np.float32(1) - (np.float32(1) - share[inside]) * (np.float32(1) - extra)
             ink_g = _anchored_ink(surface, normals[1][1], share, spacing, _sliced(base_2, grazing))
             paper_g = paper_2[grazing]
             paper_g *= np.subtract(np.float32(1), ink_g, out=ink_g)
             paper_2[grazing] = paper_g
         if third is not None:
-            share = c3 if weight is None else c3 * (np.float32(1) - weight[third])
+            share = c3
+            if grazing is not None:
+                grazing_3 = grazing[third]
+                if grazing_3.any():
+                    share = c3.copy()
+                    share[grazing_3] = c3[grazing_3] * (np.float32(1) - weight[third[grazing]])
             paper_3 = paper_2[third]
             paper_3 *= np.subtract(np.float32(1), _anchored_ink(surface, normals[2][0], share, spacing,
                                                                   _sliced(base_2, third)))
