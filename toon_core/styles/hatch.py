@@ -305,11 +305,7 @@ class SurfaceFrame:
         inverse = np.linalg.inv(np.asarray(world_to_camera, np.float64))
         self.rotation = inverse[:3, :3]  # camera -> world directions (row vectors)
         self.position = inverse[3, :3]  # the camera in the world
-        z = np.where(foreground, depth, np.float32(0)).astype(np.float32, copy=False)
-        self.z = z
-        self.z_cols = np.empty_like(z)
-        self.z_rows = np.empty_like(z)
-        _one_sided_steps(z, self.z_cols, self.z_rows)
+        self.depth, self.foreground = depth, foreground  # read block by block (:meth:`depth_steps`)
         ax, bx, ay, by = coefficients
         if cam.separable(world_to_camera, world_to_ndc):
             # x = z ax(column) + bx(column), y = z ay(row) + by(row), linear in the position
@@ -326,13 +322,28 @@ class SurfaceFrame:
             self.full_steps = {name: tuple(np.gradient(c, axis=axis).astype(np.float32) for axis in (1, 0))
                                for name, c in self.full.items()}
 
+    def depth_steps(self, rows: slice = slice(None)):
+        """(z, z_cols, z_rows) of the ``rows``: foreground depth (0 elsewhere) and its one-sided steps.
+
+        Computed from those rows and one more each side, so a block of rows gets the
+        same numbers as the whole image (and stays in the cache).
+        """
+        start, stop, _ = rows.indices(self.shape[0])
+        low, high = max(start - 1, 0), min(stop + 1, self.shape[0])
+        z = np.where(self.foreground[low:high], self.depth[low:high], np.float32(0)).astype(np.float32, copy=False)
+        z_cols, z_rows = np.empty_like(z), np.empty_like(z)
+        _one_sided_steps(z, z_cols, z_rows)
+        inner = slice(start - low, stop - low)
+        return z[inner], z_cols[inner], z_rows[inner]
+
     def at(self, chosen: np.ndarray, rows: slice = slice(None)) -> dict:
         """What :meth:`phase` needs at the ``chosen`` pixels, as 1-D float32 arrays or scalars.
 
         ``chosen`` : bool, the image's shape, or that of its ``rows`` (a slice).
         """
-        z = self.z[rows][chosen]
-        base = {"z": z, "z_cols": self.z_cols[rows][chosen], "z_rows": self.z_rows[rows][chosen]}
+        z, z_cols, z_rows = self.depth_steps(rows)
+        z = z[chosen]
+        base = {"z": z, "z_cols": z_cols[chosen], "z_rows": z_rows[chosen]}
         if self.separable:
             for name, table in (("ax", self.columns), ("bx", self.columns), ("ay", self.rows), ("by", self.rows)):
                 value = table[name]
