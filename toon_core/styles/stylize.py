@@ -123,19 +123,15 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     rows, cols = box
     alpha_coverage = _has_coverage(None if passes.alpha is None else passes.alpha[rows, cols])
     halo = max(_halo(entries[name], p) for name, p in resolved.items())
-    reach = max(line_rows(p) for p in resolved.values())
-    whole = SharedWork(passes.crop(rows, cols))  # results that depend on whole lines
-    frame_inner = {_inner_key(p): whole.inner_pairs(p) for p in resolved.values() if p.inner_lines}
+    # the lines (pairs, coverages, the fill) are computed once on the whole box, lazily, and each
+    # strip reads its rows: their cost follows the lines' length, so strips would only repeat the
+    # rows their windows overlap (and inner lines with hysteresis depend on whole lines anyway)
+    whole = SharedWork(passes.crop(rows, cols), alpha_coverage=alpha_coverage)
     for start in range(rows.start, rows.stop, STRIP_ROWS):
         stop = min(start + STRIP_ROWS, rows.stop)
         low, high = max(start - halo, rows.start), min(stop + halo, rows.stop)
-        # the lines look further than the shading: computed on a window of their own around the strip
-        line_low, line_high = max(min(low, start - reach), rows.start), min(max(high, stop + reach), rows.stop)
         work = SharedWork(passes.crop(slice(low, high), cols), alpha_coverage=alpha_coverage,
-                          lines=(passes.crop(slice(line_low, line_high), cols), low - line_low))
-        for key, pairs in frame_inner.items():  # the window's rows of the whole picture's inner lines
-            work.line_work.cached(key, lambda pairs=pairs: _crop_pairs(
-                pairs, line_low - rows.start, line_high - rows.start))
+                          lines=(whole, low - rows.start))
         for name, params in resolved.items():
             strip = np.empty((high - low, cols.stop - cols.start, 4), np.float32)
             entries[name].draw(work, params, strip)
@@ -215,7 +211,7 @@ class SharedWork:
     """
 
     def __init__(self, passes: Passes | None, *, alpha_coverage: bool | None = None,
-                 lines: tuple[Passes, int] | None = None):
+                 lines: "tuple[Passes | SharedWork, int] | None" = None):
         self.passes = passes
         if alpha_coverage is None:
             alpha_coverage = _has_coverage(passes.alpha) if passes is not None else False
@@ -226,11 +222,13 @@ class SharedWork:
         self._cache: dict[tuple, Any] = {}
         self.line_work = self
         """Where the lines are computed: this work, or one over a taller window of rows
-        (``lines = (passes, first row of ours in theirs)``) when lines look further than the shading."""
+        (``lines = (passes or a SharedWork over them, first row of ours in theirs)``): stylize_many
+        gives every strip the work over the whole foreground box, so lines are computed once."""
         self._line_rows = None
         if lines is not None:
             line_passes, offset = lines
-            self.line_work = SharedWork(line_passes, alpha_coverage=self.alpha_coverage)
+            self.line_work = (line_passes if isinstance(line_passes, SharedWork)
+                              else SharedWork(line_passes, alpha_coverage=self.alpha_coverage))
             self._line_rows = (offset, offset + passes.shape[0])
 
     def _windowed(self, key: tuple, compute: Callable[[], Any], *, pairs: bool = False) -> Any:
