@@ -59,44 +59,60 @@ def outer_line_pairs(
     Each crossing is marked on the nearer pixel of the pair (the foreground one
     at a silhouette).
     """
-    if mode == "relative":
-        values = np.divide(np.float32(1), depth, out=np.zeros_like(depth), where=foreground)
-    else:
-        values = np.where(foreground, depth, np.float32(0))
-    scaled = values * np.float32(threshold) if mode == "relative" else None
-    pairs = {}
-    for axis in nb.AXES:
-        fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
-        both = fg_a & fg_b
-        step = nb.second(values, axis) - nb.first(values, axis)
-        unexplained = _unexplained_step(step, both, axis)
-        if mode == "relative":  # threshold x the smaller inverse depth of the pair
-            limit = np.minimum(nb.first(scaled, axis), nb.second(scaled, axis))
-        else:
-            limit = np.float32(threshold)
-        edge = np.greater(unexplained, limit, out=np.zeros_like(both), where=both)
-        for ids in identities:
-            edge |= both & (nb.first(ids, axis) != nb.second(ids, axis))
-        near_a, near_b = nb.mark_nearer(edge, depth, axis)
-        near_a |= fg_a & ~fg_b
-        near_b |= fg_b & ~fg_a
-        pairs[axis] = (near_a, near_b)
+    # Values are read only on foreground pixels (every test below is of foreground pairs), so the
+    # inverse depth is taken everywhere, without a mask.  A pair's unexplained step is at most
+    # its step: the cheap test |step| > limit on the whole picture finds the few candidates, and
+    # the exact test (with the steps before and after) runs on those alone.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        values = np.float32(1) / depth if mode == "relative" else depth
+        scaled = values * np.float32(threshold) if mode == "relative" else None
+        pairs = {}
+        for axis in nb.AXES:
+            fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
+            both = fg_a & fg_b
+            step = nb.second(values, axis) - nb.first(values, axis)
+            size = np.abs(step)
+            if mode == "relative":  # threshold x the smaller inverse depth of the pair
+                limit = np.minimum(nb.first(scaled, axis), nb.second(scaled, axis))
+            else:
+                limit = np.float32(threshold)
+            candidate = np.greater(size, limit)
+            candidate &= both
+            flat = np.flatnonzero(candidate)
+            flat = flat[_unexplained_at(step, both, axis, flat) > (limit.reshape(-1)[flat] if mode == "relative"
+                                                                    else limit)]
+            for ids in identities:
+                changed = nb.first(ids, axis) != nb.second(ids, axis)
+                changed &= both
+                flat = np.union1d(flat, np.flatnonzero(changed))
+            near_a = np.greater(fg_a, fg_b)  # silhouettes: the foreground pixel of the pair
+            near_b = np.greater(fg_b, fg_a)
+            if flat.size:
+                pixel = flat + flat // near_a.shape[1] if axis == 1 else flat  # the first pixel's flat index
+                flat_depth = np.ascontiguousarray(depth).reshape(-1)
+                first_is_nearer = flat_depth[pixel] <= flat_depth[pixel + (1 if axis == 1 else depth.shape[1])]
+                near_a.reshape(-1)[flat[first_is_nearer]] = True
+                near_b.reshape(-1)[flat[~first_is_nearer]] = True
+            pairs[axis] = (near_a, near_b)
     return pairs
 
 
-def _unexplained_step(step: np.ndarray, valid: np.ndarray, axis: int) -> np.ndarray:
-    """The part of each step that continuing the surface cannot explain.
-
-    The smallest of: the step itself, and its difference from the step before and
-    the step after it (where those pairs are valid).  Zero on any plane.
-    """
-    unexplained = np.abs(step)
+def _unexplained_at(step: np.ndarray, valid: np.ndarray, axis: int, flat: np.ndarray) -> np.ndarray:
+    """The part of the steps at pairs ``flat`` (flat indices into the pair image) that continuing
+    the surface cannot explain: the smallest of the step itself and its difference from the step
+    before and the step after it along ``axis`` (where those pairs are ``valid``).  Zero on any plane."""
+    height, width = step.shape
+    steps, ok = step.reshape(-1), valid.reshape(-1)
+    here = steps[flat]
+    unexplained = np.abs(here)
     if step.shape[axis] > 1:
-        deviation = np.abs(nb.second(step, axis) - nb.first(step, axis))
-        pair_ok = nb.first(valid, axis) & nb.second(valid, axis)
-        np.copyto(deviation, np.float32(np.inf), where=~pair_ok)
-        np.minimum(nb.second(unexplained, axis), deviation, out=nb.second(unexplained, axis))
-        np.minimum(nb.first(unexplained, axis), deviation, out=nb.first(unexplained, axis))
+        position = flat // width if axis == 0 else flat % width
+        stride = width if axis == 0 else 1
+        for other, inside in ((flat - stride, position > 0), (flat + stride, position < step.shape[axis] - 1)):
+            other = np.where(inside, other, flat)
+            deviation = np.abs(steps[other] - here)
+            deviation[~(inside & ok[flat] & ok[other])] = np.inf
+            np.minimum(unexplained, deviation, out=unexplained)
     return unexplained
 
 
