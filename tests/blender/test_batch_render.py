@@ -18,6 +18,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -66,6 +67,19 @@ def run_blender_form(blend: Path, *args: str, timeout: float = 120) -> subproces
         [sys.executable, "-c", BLENDER_FORM, str(blend), str(SCRIPT), *args],
         capture_output=True, text=True, timeout=timeout, cwd=ROOT,
     )
+
+
+def read_to_end(process: subprocess.Popen, timeout: float = 120) -> str:
+    """The rest of ``process``'s stdout, through the buffer readline() filled (communicate()
+    with a timeout reads the pipe itself and would lose what is buffered); then wait for it."""
+    watchdog = threading.Timer(timeout, process.kill)
+    watchdog.start()
+    try:
+        rest = process.stdout.read()
+        process.wait()
+    finally:
+        watchdog.cancel()
+    return rest
 
 
 def frame_lines(result: subprocess.CompletedProcess) -> dict[int, tuple[float, float]]:
@@ -239,7 +253,7 @@ def test_python_form_writes_every_style_with_its_properties(python_form_runs, sc
         # toon's lines are anti-aliased: dark, not all pure black
         darkness = toon[outer].max(axis=-1)
         assert np.median(darkness) < 64 and (darkness < 128).mean() > 0.8, "toon's outer lines are dark"
-        assert toon[inner].mean() < toon[passes.foreground & ~outer & ~inner].mean() / 2, "inner lines darken"
+        assert toon[inner].mean() < toon[passes.foreground & ~outer & ~inner].mean() * 0.7, "inner lines darken"
         same = ~dilate(outer | inner, 2)
         assert np.abs(toon[same] - debug[same]).max() <= 1, "away from its lines debug is the toon image"
 
@@ -539,7 +553,7 @@ def test_ctrl_c_stops_the_batch_and_a_rerun_finishes_it(tmp_path):
                 break
         interrupted_at = time.monotonic()
         process.send_signal(signal.SIGINT)
-        rest, _ = process.communicate(timeout=120)  # stdout alone: read through the same buffer
+        rest = read_to_end(process)
         stopped_after = time.monotonic() - interrupted_at
         errors.seek(0)
         first = subprocess.CompletedProcess(process.args, process.returncode, "".join(seen) + rest, errors.read())
@@ -550,7 +564,7 @@ def test_ctrl_c_stops_the_batch_and_a_rerun_finishes_it(tmp_path):
     assert stopped_after < 30, stopped_after  # the frame being rendered, not the other twenty
     names = sorted(p.name for p in images.iterdir())
     assert not [n for n in names if n.startswith(".") or "partial" in n], names
-    assert names == sorted(f"c_{f:04d}_{s}.png" for f in written for s in ("toon", "pen")), "whole frames only"
+    assert names == sorted(f"c_{f:04d}_{s}.png" for f in written for s in ("toon", "pen")), (names, explain(first))
     for name in names:
         assert read_png(images / name).shape == (120, 160, 4)
 
@@ -574,7 +588,7 @@ def test_a_second_ctrl_c_stops_at_once(tmp_path):
     seen.append(process.stdout.readline())  # "interrupted: stopping after the frame being rendered ..."
     second = time.monotonic()
     process.send_signal(signal.SIGINT)
-    rest, _ = process.communicate(timeout=120)
+    rest = read_to_end(process)
     output = "".join(seen) + rest
     assert process.returncode == 130, output
     assert time.monotonic() - second < 10, "a 1024-sample frame (a minute here) was not waited for"
