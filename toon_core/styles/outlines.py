@@ -160,41 +160,75 @@ def inner_line_pairs(
         pixel depends on the whole line through it: compute it on the whole
         picture (stylize_many does), not on strips.
     """
-    dots = {}
+    height, width = foreground.shape
+    planes = [np.ascontiguousarray(normal[..., c]) for c in range(3)]  # contiguous channels: faster products
+    hysteresis = continue_threshold is not None and continue_threshold > threshold
+    widest = np.float32(continue_threshold if hysteresis else threshold)
+    found = {}  # axis -> (flat pair indices of the candidates, their dots, whether they start a line)
     for axis in nb.AXES:
+        dot = nb.first(planes[0], axis) * nb.second(planes[0], axis)
+        dot += nb.first(planes[1], axis) * nb.second(planes[1], axis)
+        dot += nb.first(planes[2], axis) * nb.second(planes[2], axis)
         both = nb.first(foreground, axis) & nb.second(foreground, axis)
-        a, b = nb.first(normal, axis), nb.second(normal, axis)
-        dot = a[..., 0] * b[..., 0]
-        dot += a[..., 1] * b[..., 1]
-        dot += a[..., 2] * b[..., 2]
-        np.copyto(dot, np.float32(2), where=~both)  # never a line
-        dots[axis] = dot
-    strong = {axis: dots[axis] < np.float32(threshold) for axis in nb.AXES}
-    if continue_threshold is not None and continue_threshold > threshold:
-        weak = {axis: (dots[axis] < np.float32(continue_threshold)) & _turns_most(dots[axis], axis)
-                for axis in nb.AXES}
-        seeds = _both_pixels(foreground.shape, strong)
-        allowed = _both_pixels(foreground.shape, weak)
-        reached = connected_to_seeds(seeds, allowed)
-        edges = {axis: weak[axis] & (nb.first(reached, axis) | nb.second(reached, axis)) for axis in nb.AXES}
+        flat = np.flatnonzero(dot < widest)  # few: the pairs that turn (a line needs both in the foreground)
+        flat = flat[both.reshape(-1)[flat]]
+        if hysteresis:
+            flat = flat[_turns_most_at(dot, both, axis, flat)]
+        found[axis] = flat, dot.reshape(-1)[flat] < np.float32(threshold)
+    if hysteresis:
+        seeds = np.zeros(foreground.shape, bool)
+        allowed = np.zeros(foreground.shape, bool)
+        for axis, (flat, strong) in found.items():
+            first, second = _pair_pixels(flat, axis, width)
+            allowed.reshape(-1)[first] = allowed.reshape(-1)[second] = True
+            seeds.reshape(-1)[first[strong]] = seeds.reshape(-1)[second[strong]] = True
+        reached = connected_to_seeds(seeds, allowed).reshape(-1)
+        edges = {}
+        for axis, (flat, _) in found.items():
+            first, second = _pair_pixels(flat, axis, width)
+            edges[axis] = flat[reached[first] | reached[second]]
     else:
-        edges = strong
-    return {axis: nb.mark_nearer(edges[axis], depth, axis) for axis in nb.AXES}
+        edges = {axis: flat for axis, (flat, _) in found.items()}
+    pairs = {}
+    flat_depth = None if depth is None else np.ascontiguousarray(depth).reshape(-1)
+    for axis, flat in edges.items():
+        shape = (height - 1, width) if axis == 0 else (height, width - 1)
+        near_a, near_b = np.zeros(shape, bool), np.zeros(shape, bool)
+        if flat_depth is None:
+            near_a.reshape(-1)[flat] = True
+        else:
+            first, second = _pair_pixels(flat, axis, width)
+            first_is_nearer = flat_depth[first] <= flat_depth[second]
+            near_a.reshape(-1)[flat[first_is_nearer]] = True
+            near_b.reshape(-1)[flat[~first_is_nearer]] = True
+        pairs[axis] = (near_a, near_b)
+    return pairs
 
 
-def _turns_most(dot: np.ndarray, axis: int) -> np.ndarray:
-    """Pair image: pairs turning more than the pair before and at least as much as the pair after them.
+def _pair_pixels(flat: np.ndarray, axis: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat pixel indices of both pixels of the pairs ``flat`` (flat indices into a pair image
+    along ``axis`` of a picture ``width`` pixels wide)."""
+    if axis == 0:
+        return flat, flat + width
+    first = flat + flat // (width - 1)
+    return first, first + 1
 
-    (Non-maximum suppression, as in Canny: a continued line stays one pair wide
-    instead of spreading over a gently curved band.)"""
-    keep = np.ones(dot.shape, bool)
+
+def _turns_most_at(dot: np.ndarray, valid: np.ndarray, axis: int, flat: np.ndarray) -> np.ndarray:
+    """Bool per pair of ``flat`` (flat indices into the pair image ``dot``): it turns more than the
+    pair before it and at least as much as the pair after it along ``axis`` (pairs not ``valid``
+    count as no turn).  Non-maximum suppression, as in Canny: a continued line stays one pair wide
+    instead of spreading over a gently curved band."""
+    pair_width = dot.shape[1]
+    dots, ok = dot.reshape(-1), valid.reshape(-1)
+    here = dots[flat]
+    keep = np.ones(flat.size, bool)
     if dot.shape[axis] > 1:
-        a, b = nb.first(dot, axis), nb.second(dot, axis)
-        nb.second(keep, axis)[...] &= b < a  # more than the turn of the pair before (one of a run of equals)
-        nb.first(keep, axis)[...] &= a <= b  # and at least that of the pair after
+        position = flat // pair_width if axis == 0 else flat % pair_width
+        stride = pair_width if axis == 0 else 1
+        for other, inside, more in ((flat - stride, position > 0, np.less),
+                                    (flat + stride, position < dot.shape[axis] - 1, np.less_equal)):
+            other = np.where(inside, other, flat)
+            neighbour = np.where(ok[other], dots[other], np.float32(2))
+            keep &= ~inside | more(here, neighbour)
     return keep
-
-
-def _both_pixels(shape: tuple[int, int], edges: dict) -> np.ndarray:
-    """(H, W) bool: both pixels of every pair in ``edges``."""
-    return nb.mark_pairs(shape, {axis: (edge, edge) for axis, edge in edges.items()})
