@@ -60,59 +60,111 @@ def outer_line_pairs(
     at a silhouette).
     """
     # Values are read only on foreground pixels (every test below is of foreground pairs), so the
-    # inverse depth is taken everywhere, without a mask.  A pair's unexplained step is at most
-    # its step: the cheap test |step| > limit on the whole picture finds the few candidates, and
-    # the exact test (with the steps before and after) runs on those alone.
+    # inverse depth is taken without a mask.  A pair's unexplained step is at most its step: the
+    # cheap test |step| > limit, in blocks of rows that stay in cache, finds the few candidates,
+    # and the exact test (with the steps before and after) runs on those alone.
+    relative = mode == "relative"
+    t = np.float32(threshold)
+    height, width = depth.shape
+    candidates = {axis: [] for axis in nb.AXES}
+    changes = {axis: [] for axis in nb.AXES}
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        values = np.float32(1) / depth if mode == "relative" else depth
-        scaled = values * np.float32(threshold) if mode == "relative" else None
+        for low, high, end in _row_blocks(height, width):
+            values = np.float32(1) / depth[low:end] if relative else depth[low:end]
+            scaled = values * t if relative else None
+            fg = foreground[low:end]
+            for axis in nb.AXES:
+                rows = high - low if axis == 1 else end - low - 1  # pair rows of this block
+                if rows <= 0:
+                    continue
+                offset = low * (width - axis)  # first flat pair index of the block
+                v, f = values[:rows + 1 - axis], fg[:rows + 1 - axis]
+                both = nb.first(f, axis) & nb.second(f, axis)
+                size = nb.second(v, axis) - nb.first(v, axis)
+                np.abs(size, out=size)
+                if relative:  # threshold x the smaller inverse depth of the pair
+                    sc = scaled[:rows + 1 - axis]
+                    limit = np.minimum(nb.first(sc, axis), nb.second(sc, axis))
+                    candidate = size > limit
+                else:
+                    candidate = size > t
+                candidate &= both
+                candidates[axis].append(np.flatnonzero(candidate) + offset)
+                for ids in identities:
+                    block = ids[low:end][:rows + 1 - axis]
+                    changed = nb.first(block, axis) != nb.second(block, axis)
+                    changed &= both
+                    changes[axis].append(np.flatnonzero(changed) + offset)
         pairs = {}
         for axis in nb.AXES:
+            flat = np.concatenate(candidates[axis]) if candidates[axis] else np.zeros(0, np.intp)
+            flat = flat[_unexplained_at(depth, foreground, axis, flat, relative) > _limit_at(
+                depth, axis, flat, t, relative)]
+            if identities and changes[axis]:
+                flat = np.union1d(flat, np.concatenate(changes[axis]))
             fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
-            both = fg_a & fg_b
-            step = nb.second(values, axis) - nb.first(values, axis)
-            size = np.abs(step)
-            if mode == "relative":  # threshold x the smaller inverse depth of the pair
-                limit = np.minimum(nb.first(scaled, axis), nb.second(scaled, axis))
-            else:
-                limit = np.float32(threshold)
-            candidate = np.greater(size, limit)
-            candidate &= both
-            flat = np.flatnonzero(candidate)
-            flat = flat[_unexplained_at(step, both, axis, flat) > (limit.reshape(-1)[flat] if mode == "relative"
-                                                                    else limit)]
-            for ids in identities:
-                changed = nb.first(ids, axis) != nb.second(ids, axis)
-                changed &= both
-                flat = np.union1d(flat, np.flatnonzero(changed))
             near_a = np.greater(fg_a, fg_b)  # silhouettes: the foreground pixel of the pair
             near_b = np.greater(fg_b, fg_a)
             if flat.size:
-                pixel = flat + flat // near_a.shape[1] if axis == 1 else flat  # the first pixel's flat index
-                flat_depth = np.ascontiguousarray(depth).reshape(-1)
-                first_is_nearer = flat_depth[pixel] <= flat_depth[pixel + (1 if axis == 1 else depth.shape[1])]
+                (ya, xa), (yb, xb) = _pair_cells(flat, axis, width)
+                first_is_nearer = depth[ya, xa] <= depth[yb, xb]
                 near_a.reshape(-1)[flat[first_is_nearer]] = True
                 near_b.reshape(-1)[flat[~first_is_nearer]] = True
             pairs[axis] = (near_a, near_b)
     return pairs
 
 
-def _unexplained_at(step: np.ndarray, valid: np.ndarray, axis: int, flat: np.ndarray) -> np.ndarray:
-    """The part of the steps at pairs ``flat`` (flat indices into the pair image) that continuing
-    the surface cannot explain: the smallest of the step itself and its difference from the step
-    before and the step after it along ``axis`` (where those pairs are ``valid``).  Zero on any plane."""
-    height, width = step.shape
-    steps, ok = step.reshape(-1), valid.reshape(-1)
-    here = steps[flat]
+_BLOCK_PIXELS = 65536
+"""Pixels per block of rows in the whole-picture tests (their temporaries stay in cache)."""
+
+
+def _row_blocks(height: int, width: int):
+    """(low, high, end) per block of rows: rows [low, high), read with one more row (up to ``end``)
+    for the vertical pairs."""
+    step = max(1, _BLOCK_PIXELS // max(width, 1))
+    for low in range(0, height, step):
+        high = min(low + step, height)
+        yield low, high, min(high + 1, height)
+
+
+def _pair_cells(flat: np.ndarray, axis: int, width: int):
+    """((rows, cols) of the first pixels, (rows, cols) of the second) of pairs ``flat`` (flat
+    indices into a pair image along ``axis`` of a picture ``width`` pixels wide)."""
+    rows, cols = np.divmod(flat, width - axis)
+    return (rows, cols), ((rows + 1, cols) if axis == 0 else (rows, cols + 1))
+
+
+def _values_at(depth: np.ndarray, rows: np.ndarray, cols: np.ndarray, relative: bool) -> np.ndarray:
+    return np.float32(1) / depth[rows, cols] if relative else depth[rows, cols]
+
+
+def _limit_at(depth, axis, flat, t, relative):
+    """The threshold of the pairs ``flat``: ``t`` x the smaller inverse depth (relative), else ``t``."""
+    if not relative:
+        return t
+    (ya, xa), (yb, xb) = _pair_cells(flat, axis, depth.shape[1])
+    return np.minimum(_values_at(depth, ya, xa, True) * t, _values_at(depth, yb, xb, True) * t)
+
+
+def _unexplained_at(depth, foreground, axis, flat, relative) -> np.ndarray:
+    """The part of the steps (of inverse depth when ``relative``, else of depth) at the foreground
+    pairs ``flat`` (flat indices into the pair image along ``axis``) that continuing the surface
+    cannot explain: the smallest of the step itself and its difference from the step before and the
+    step after it along ``axis`` (where those pairs are both in the foreground).  Zero on any plane."""
+    height, width = depth.shape
+    (ya, xa), (yb, xb) = _pair_cells(flat, axis, width)
+    here = _values_at(depth, yb, xb, relative) - _values_at(depth, ya, xa, relative)
     unexplained = np.abs(here)
-    if step.shape[axis] > 1:
-        position = flat // width if axis == 0 else flat % width
-        stride = width if axis == 0 else 1
-        for other, inside in ((flat - stride, position > 0), (flat + stride, position < step.shape[axis] - 1)):
-            other = np.where(inside, other, flat)
-            deviation = np.abs(steps[other] - here)
-            deviation[~(inside & ok[flat] & ok[other])] = np.inf
-            np.minimum(unexplained, deviation, out=unexplained)
+    dy, dx = (1, 0) if axis == 0 else (0, 1)
+    limit = height if axis == 0 else width
+    for (y, x), (oy, ox), sign in (((ya, xa), (ya - dy, xa - dx), -1), ((yb, xb), (yb + dy, xb + dx), 1)):
+        inside = (oy >= 0) & (ox >= 0) if sign < 0 else ((oy if axis == 0 else ox) < limit)
+        oy, ox = np.where(inside, oy, y), np.where(inside, ox, x)
+        other = _values_at(depth, oy, ox, relative) - _values_at(depth, y, x, relative)  # the step beside
+        step = other if sign > 0 else -other
+        deviation = np.abs(step - here)
+        deviation[~(inside & foreground[oy, ox])] = np.inf
+        np.minimum(unexplained, deviation, out=unexplained)
     return unexplained
 
 
