@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Render every sample scene in all four styles into out/, with a contact sheet.
+"""Render every sample scene in every style into out/, with a contact sheet.
 
     python scripts/demo.py                 # what `make demo` runs
     python scripts/demo.py --update-docs   # also refresh docs/gallery.png (the README's picture)
@@ -21,10 +21,11 @@ import time
 from pathlib import Path
 
 from blender_addon import batch
+from toon_core import PRESETS
 
 REPO = Path(__file__).resolve().parent.parent
 BLEND_FILES = REPO / "blend_files"
-STYLES = ("toon", "debug", "sketch", "pen")
+STYLES = tuple(PRESETS)  # every style: toon, debug, sketch, pen, hatch
 SCENE_ORDER = ("suzanne", "still_life", "turntable")
 DOCS_GALLERY = REPO / "docs" / "gallery.png"
 FRAMES = {"turntable": "1-24x6"}  # four frames of the turntable; a still renders its one frame

@@ -782,7 +782,7 @@ def test_demo_renders_every_scene_in_every_style_and_the_gallery(tmp_path):
                             capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert result.returncode == 0, explain(result)
     for scene in SCENES:
-        for style in STYLES:
+        for style in PRESETS:  # every style, hatch included
             assert list((tmp_path / scene).glob(f"{scene}_*_{style}.png")), (scene, style)
     assert len(list((tmp_path / "turntable").glob("*_toon.png"))) == 4
     gallery = read_png(tmp_path / "gallery.png")
