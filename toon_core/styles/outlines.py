@@ -213,20 +213,32 @@ def inner_line_pairs(
         picture (stylize_many does), not on strips.
     """
     height, width = foreground.shape
-    planes = [np.ascontiguousarray(normal[..., c]) for c in range(3)]  # contiguous channels: faster products
     hysteresis = continue_threshold is not None and continue_threshold > threshold
     widest = np.float32(continue_threshold if hysteresis else threshold)
-    found = {}  # axis -> (flat pair indices of the candidates, their dots, whether they start a line)
+    turning = {axis: [] for axis in nb.AXES}
+    for low, high, end in _row_blocks(height, width):  # blocks of rows: temporaries stay in cache
+        planes = [np.ascontiguousarray(normal[low:end, :, c]) for c in range(3)]
+        fg = foreground[low:end]
+        for axis in nb.AXES:
+            rows = high - low if axis == 1 else end - low - 1  # pair rows of this block
+            if rows <= 0:
+                continue
+            n = rows + 1 - axis
+            dot = nb.first(planes[0][:n], axis) * nb.second(planes[0][:n], axis)
+            dot += nb.first(planes[1][:n], axis) * nb.second(planes[1][:n], axis)
+            dot += nb.first(planes[2][:n], axis) * nb.second(planes[2][:n], axis)
+            candidate = dot < widest  # few: the pairs that turn (a line needs both in the foreground)
+            candidate &= nb.first(fg[:n], axis)
+            candidate &= nb.second(fg[:n], axis)
+            turning[axis].append(np.flatnonzero(candidate) + low * (width - axis))
+    found = {}  # axis -> (flat pair indices of the candidates, whether they start a line)
     for axis in nb.AXES:
-        dot = nb.first(planes[0], axis) * nb.second(planes[0], axis)
-        dot += nb.first(planes[1], axis) * nb.second(planes[1], axis)
-        dot += nb.first(planes[2], axis) * nb.second(planes[2], axis)
-        both = nb.first(foreground, axis) & nb.second(foreground, axis)
-        flat = np.flatnonzero(dot < widest)  # few: the pairs that turn (a line needs both in the foreground)
-        flat = flat[both.reshape(-1)[flat]]
+        flat = np.concatenate(turning[axis]) if turning[axis] else np.zeros(0, np.intp)
+        dots = _dots_at(normal, *_pair_cells(flat, axis, width))
         if hysteresis:
-            flat = flat[_turns_most_at(dot, both, axis, flat)]
-        found[axis] = flat, dot.reshape(-1)[flat] < np.float32(threshold)
+            keep = _turns_most_at(normal, foreground, axis, flat, dots)
+            flat, dots = flat[keep], dots[keep]
+        found[axis] = flat, dots < np.float32(threshold)
     if hysteresis:
         seeds = np.zeros(foreground.shape, bool)
         allowed = np.zeros(foreground.shape, bool)
@@ -242,15 +254,14 @@ def inner_line_pairs(
     else:
         edges = {axis: flat for axis, (flat, _) in found.items()}
     pairs = {}
-    flat_depth = None if depth is None else np.ascontiguousarray(depth).reshape(-1)
     for axis, flat in edges.items():
         shape = (height - 1, width) if axis == 0 else (height, width - 1)
         near_a, near_b = np.zeros(shape, bool), np.zeros(shape, bool)
-        if flat_depth is None:
+        if depth is None:
             near_a.reshape(-1)[flat] = True
         else:
-            first, second = _pair_pixels(flat, axis, width)
-            first_is_nearer = flat_depth[first] <= flat_depth[second]
+            (ya, xa), (yb, xb) = _pair_cells(flat, axis, width)
+            first_is_nearer = depth[ya, xa] <= depth[yb, xb]
             near_a.reshape(-1)[flat[first_is_nearer]] = True
             near_b.reshape(-1)[flat[~first_is_nearer]] = True
         pairs[axis] = (near_a, near_b)
@@ -266,21 +277,32 @@ def _pair_pixels(flat: np.ndarray, axis: int, width: int) -> tuple[np.ndarray, n
     return first, first + 1
 
 
-def _turns_most_at(dot: np.ndarray, valid: np.ndarray, axis: int, flat: np.ndarray) -> np.ndarray:
-    """Bool per pair of ``flat`` (flat indices into the pair image ``dot``): it turns more than the
-    pair before it and at least as much as the pair after it along ``axis`` (pairs not ``valid``
-    count as no turn).  Non-maximum suppression, as in Canny: a continued line stays one pair wide
-    instead of spreading over a gently curved band."""
-    pair_width = dot.shape[1]
-    dots, ok = dot.reshape(-1), valid.reshape(-1)
-    here = dots[flat]
+def _dots_at(normal: np.ndarray, first: tuple, second: tuple) -> np.ndarray:
+    """Dot products of the normals at pixels ``first`` and ``second`` ((rows, cols) each), summed
+    in the order of the whole-picture products (x, then y, then z)."""
+    a, b = normal[first[0], first[1]], normal[second[0], second[1]]
+    dot = a[:, 0] * b[:, 0]
+    dot += a[:, 1] * b[:, 1]
+    dot += a[:, 2] * b[:, 2]
+    return dot
+
+
+def _turns_most_at(normal: np.ndarray, foreground: np.ndarray, axis: int, flat: np.ndarray,
+                   here: np.ndarray) -> np.ndarray:
+    """Bool per pair of ``flat`` (flat indices into the pair image along ``axis``, their dots
+    ``here``): it turns more than the pair before it and at least as much as the pair after it
+    along ``axis`` (pairs not both in the foreground count as no turn).  Non-maximum suppression,
+    as in Canny: a continued line stays one pair wide instead of spreading over a gently curved band."""
+    height, width = foreground.shape
+    (ya, xa), (yb, xb) = _pair_cells(flat, axis, width)
+    dy, dx = (1, 0) if axis == 0 else (0, 1)
     keep = np.ones(flat.size, bool)
-    if dot.shape[axis] > 1:
-        position = flat // pair_width if axis == 0 else flat % pair_width
-        stride = pair_width if axis == 0 else 1
-        for other, inside, more in ((flat - stride, position > 0, np.less),
-                                    (flat + stride, position < dot.shape[axis] - 1, np.less_equal)):
-            other = np.where(inside, other, flat)
-            neighbour = np.where(ok[other], dots[other], np.float32(2))
-            keep &= ~inside | more(here, neighbour)
+    for (y, x), (oy, ox), more, before in (((ya, xa), (ya - dy, xa - dx), np.less, True),
+                                            ((yb, xb), (yb + dy, xb + dx), np.less_equal, False)):
+        inside = ((oy >= 0) & (ox >= 0)) if before else ((oy if axis == 0 else ox) < (height if axis == 0 else width))
+        oy, ox = np.where(inside, oy, y), np.where(inside, ox, x)
+        pair = ((oy, ox), (y, x)) if before else ((y, x), (oy, ox))  # the neighbouring pair, in order
+        neighbour = _dots_at(normal, *pair)
+        neighbour[~(foreground[oy, ox] & foreground[y, x])] = np.float32(2)
+        keep &= ~inside | more(here, neighbour)
     return keep
