@@ -728,11 +728,15 @@ def surface_frame(passes) -> tuple[SurfaceFrame, np.ndarray] | None:
 
 def draw(work, params: HatchParams, out: np.ndarray) -> None:
     """The hatch style into the (h, w, 4) canvas ``out``: strokes and lines in ink on paper."""
-    passes = work.passes
     intensity = tone(work.shading(params), albedo_tone=params.albedo_tone)
+    # the strokes only on the rows the canvas keeps (and a margin: they read one row each side)
+    height = work.passes.shape[0]
+    kept = getattr(work, "kept_rows", None) or slice(0, height)
+    low, high = max(kept.start - 2, 0), min(kept.stop + 2, height)
+    passes = work.passes if (low, high) == (0, height) else work.passes.crop(slice(low, high), slice(None))
     anchored = surface_frame(passes) if params.anchor == "surface" else None
-    ink = hatch_ink(
-        intensity,
+    strokes = hatch_ink(
+        intensity[low:high],
         passes.foreground,
         spacing=params.spacing * params.line_width,
         angle=params.angle,
@@ -743,10 +747,15 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
         facing=None if anchored is None else anchored[1],
         origin=getattr(passes, "origin", (0, 0)),
     )
+    if strokes.shape[0] == height:
+        ink = strokes
+    else:  # rows beyond the margin are not kept: left blank
+        ink = np.zeros(work.passes.shape, np.float32)
+        ink[low:high] = strokes
     layers = [work.lines(params)]
     if params.contours:
         layers.append(work.ink(pen_ink_pairs(
-            work.shading(params).intensity, passes.foreground, layers=_PEN.layers,
+            work.shading(params).intensity, work.passes.foreground, layers=_PEN.layers,
             white_threshold=params.white_threshold, break_threshold=_PEN.break_threshold,
             curve=_PEN.curve,
         ), params))

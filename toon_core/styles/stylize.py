@@ -132,6 +132,7 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
         low, high = max(start - halo, rows.start), min(stop + halo, rows.stop)
         work = SharedWork(passes.crop(slice(low, high), cols), alpha_coverage=alpha_coverage,
                           lines=(whole, low - rows.start))
+        work.kept_rows = slice(start - low, stop - low)
         for name, params in resolved.items():
             strip = np.empty((high - low, cols.stop - cols.start, 4), np.float32)
             entries[name].draw(work, params, strip)
@@ -220,6 +221,10 @@ class SharedWork:
 
         Decided once per frame by stylize_many, so every strip draws alike."""
         self._cache: dict[tuple, Any] = {}
+        self.kept_rows: slice | None = None
+        """The rows of ``passes`` the picture keeps (the others are the halo, read for neighbourhoods
+        only), or None for all.  A style that works pixel by pixel may leave the others' pixels
+        unfinished (any value) to save work; everything it reads from them stays exact."""
         self.line_work = self
         """Where the lines are computed: this work, or one over a taller window of rows
         (``lines = (passes or a SharedWork over them, first row of ours in theirs)``): stylize_many
