@@ -138,21 +138,34 @@ def _distances(shape, pairs, *, within, centre, smooth, positions):
             segments.append((cells, point_y[cells, side], point_x[cells, side], middle, middle))
     r = max(int(np.ceil(within)) - 1, 0)  # probes farther from the cell are >= within away
     limit = np.float32(within) ** 2
+    zero, one = np.float32(0), np.float32(1)
+    groups = []  # per group of segments: cells, start, direction and its squared length (probe-independent)
+    for cells, sy, sx, ey, ex in segments:
+        vy, vx = ey - sy, ex - sx
+        groups.append((cells, sy, sx, vy, vx, np.maximum(vy * vy + vx * vx, np.float32(1e-12))))
+    corner = ci * width + cj  # flat index of each cell's first pixel
     indices, distances = [], []
     for dy in range(-r, r + 2):
+        row_ok = (ci + dy >= 0) & (ci + dy < height)
         for dx in range(-r, r + 2):
             nearest = np.full(ci.size, np.inf, np.float32)
-            for cells, sy, sx, ey, ex in segments:
-                vy, vx = ey - sy, ex - sx
+            for cells, sy, sx, vy, vx, length2 in groups:
                 ry, rx = np.float32(dy) - sy, np.float32(dx) - sx
-                length2 = np.maximum(vy * vy + vx * vx, np.float32(1e-12))
-                f = np.clip((ry * vy + rx * vx) / length2, np.float32(0), np.float32(1))
+                f = ry * vy
+                f += rx * vx
+                f /= length2
+                np.maximum(f, zero, out=f)  # clip to [0, 1] (as np.clip, NaN stays NaN)
+                np.minimum(f, one, out=f)
                 ry -= f * vy
                 rx -= f * vx
-                nearest[cells] = np.minimum(nearest[cells], ry * ry + rx * rx)  # cells unique within a group
-            py, px = ci + dy, cj + dx
-            keep = (nearest < limit) & (py >= 0) & (py < height) & (px >= 0) & (px < width)
-            indices.append(py[keep] * width + px[keep])
+                ry *= ry
+                rx *= rx
+                ry += rx
+                nearest[cells] = np.minimum(nearest[cells], ry)  # cells unique within a group
+            keep = nearest < limit
+            keep &= row_ok
+            keep &= (cj + dx >= 0) & (cj + dx < width)
+            indices.append(corner[keep] + (dy * width + dx))
             distances.append(np.sqrt(nearest[keep]))
     return np.concatenate(indices), np.concatenate(distances)
 
@@ -229,10 +242,12 @@ def _smooth(axis, rows, cols, t, side_crossing, count):
             span = right_f + t_right * right_across - lf
             steep = np.abs(span) > 0.25
             fraction = np.divide(-lf, span, out=np.full(span.shape, half), where=steep)
-            np.clip(fraction, 0, 1, out=fraction)
+            np.maximum(fraction, np.float32(0), out=fraction)  # clip to [0, 1]
+            np.minimum(fraction, np.float32(1), out=fraction)
             target = lu + fraction * (ru - lu)  # where the chord crosses the point's pair
             moved += step * (target - moved)
-            np.clip(moved, -half, half, out=moved)
+            np.maximum(moved, -half, out=moved)  # clip to [-0.5, 0.5]
+            np.minimum(moved, half, out=moved)
             t[movable] = moved
     return t
 

@@ -164,7 +164,14 @@ def shared_rows(params: StyleParams) -> int:
 
 def _has_coverage(alpha: np.ndarray | None) -> bool:
     """Whether an alpha pass has levels between 0 and 1 (else it says only inside or outside)."""
-    return alpha is not None and bool(np.any((alpha > 0) & (alpha < 1)))
+    if alpha is None:
+        return False
+    step = max(1, 65536 // max(alpha.shape[1], 1))  # blocks of rows: stops at the first level found
+    for low in range(0, alpha.shape[0], step):
+        block = alpha[low:low + step]
+        if np.any((block > 0) & (block < 1)):
+            return True
+    return False
 
 
 def _inner_key(params: StyleParams) -> tuple:
