@@ -241,7 +241,9 @@ def _smooth(axis, rows, cols, t, side_crossing, count):
             ru = right_u + t_right * right_along
             span = right_f + t_right * right_across - lf
             steep = np.abs(span) > 0.25
-            fraction = np.divide(-lf, span, out=np.full(span.shape, half), where=steep)
+            fraction = np.negative(lf)  # -lf / span where steep, else a half (no masked divide: slow)
+            fraction /= np.where(steep, span, np.float32(1))
+            fraction = np.where(steep, fraction, half)
             np.maximum(fraction, np.float32(0), out=fraction)  # clip to [0, 1]
             np.minimum(fraction, np.float32(1), out=fraction)
             target = lu + fraction * (ru - lu)  # where the chord crosses the point's pair
