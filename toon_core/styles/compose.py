@@ -119,7 +119,8 @@ def toon_alpha(out: np.ndarray, *, fill: np.ndarray, outer: np.ndarray, inner: n
     alpha += o
     clear = alpha <= np.float32(1 / 4096)
     np.copyto(alpha, np.float32(0), where=clear)
-    inverse = np.divide(np.float32(1), alpha, out=np.zeros_like(alpha), where=~clear)
+    inverse = np.float32(1) / np.where(clear, np.float32(1), alpha)  # (no masked divide: slow)
+    np.copyto(inverse, np.float32(0), where=clear)
     missing = np.float32(1) - alpha
     for c in range(3):
         channel = out[..., c]
