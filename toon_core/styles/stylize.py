@@ -127,6 +127,7 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     # strip reads its rows: their cost follows the lines' length, so strips would only repeat the
     # rows their windows overlap (and inner lines with hysteresis depend on whole lines anyway)
     whole = SharedWork(passes.crop(rows, cols), alpha_coverage=alpha_coverage)
+    buffer = np.empty((min(STRIP_ROWS + 2 * halo, rows.stop - rows.start), cols.stop - cols.start, 4), np.float32)
     for start in range(rows.start, rows.stop, STRIP_ROWS):
         stop = min(start + STRIP_ROWS, rows.stop)
         low, high = max(start - halo, rows.start), min(stop + halo, rows.stop)
@@ -134,7 +135,7 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
                           lines=(whole, low - rows.start))
         work.kept_rows = slice(start - low, stop - low)
         for name, params in resolved.items():
-            strip = np.empty((high - low, cols.stop - cols.start, 4), np.float32)
+            strip = buffer[: high - low]  # one canvas reused by every strip (fresh pages cost time)
             entries[name].draw(work, params, strip)
             canvases[name][start:stop, cols] = strip[start - low:stop - low]
     return canvases
