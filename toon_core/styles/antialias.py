@@ -99,7 +99,15 @@ def _cells(shape, axis, rows, cols):
     crossing = np.concatenate([np.arange(rows.size), np.arange(rows.size)])
     ok = (cell_i >= 0) & (cell_i < height - 1) & (cell_j >= 0) & (cell_j < width - 1)
     key = cell_i[ok] * (width - 1) + cell_j[ok]
-    cells, inverse = np.unique(key, return_inverse=True)
+    # np.unique(key, return_inverse=True), with a stable sort: the keys are a few sorted runs
+    order = np.argsort(key, kind="stable")
+    ordered = key[order]
+    new_cell = np.empty(ordered.size, bool)
+    new_cell[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=new_cell[1:])
+    cells = ordered[new_cell]
+    inverse = np.empty(key.size, np.intp)
+    inverse[order] = np.cumsum(new_cell) - 1
     side_crossing = np.full((cells.size, 4), -1, np.int64)
     side_crossing[inverse, side[ok]] = crossing[ok]
     return cells // (width - 1), cells % (width - 1), side_crossing
@@ -281,13 +289,15 @@ def foreground_coverage(foreground: np.ndarray) -> np.ndarray:
         a, b = nb.first(foreground, axis), nb.second(foreground, axis)
         pairs[axis] = (a ^ b, np.zeros_like(a))
     index, near = _distances(foreground.shape, pairs, within=0.5, centre="midpoint", smooth=True, positions=None)
-    distance = np.full(foreground.shape, np.inf, np.float32).reshape(-1)
-    np.minimum.at(distance, index, near)
-    nearest = distance[index]  # every entry of a pixel now carries its least distance
+    # clip(0.5 +- d) is monotone in d: the least distance of a pixel gives its smallest coverage
+    # inside (from 1) and its largest outside (from 0), so no (H, W) array of distances is needed
     inside = foreground.reshape(-1)[index]
     cover = foreground.astype(np.float32)
-    half = np.float32(0.5)
-    cover.reshape(-1)[index] = np.clip(np.where(inside, half + nearest, half - nearest), 0, 1)
+    half, zero, one = np.float32(0.5), np.float32(0), np.float32(1)
+    inner_cover = np.minimum(np.maximum(half + near[inside], zero), one)
+    outer_cover = np.minimum(np.maximum(half - near[~inside], zero), one)
+    np.minimum.at(cover.reshape(-1), index[inside], inner_cover)
+    np.maximum.at(cover.reshape(-1), index[~inside], outer_cover)
     return cover
 
 
