@@ -185,3 +185,21 @@ def test_a_progress_bar_on_a_terminal_and_a_line_per_frame_otherwise(frames, tmp
     os.close(leader)
     assert process.returncode == 0 and b"3/3 frames" in output and b"\r" in output
     assert b"frame     2  stylize" not in output  # the bar replaces the lines
+
+
+def test_a_colourless_sequence_warns_once_for_the_run_and_still_writes(tmp_path):
+    """Unlit/emission-only materials leave the diffuse colour black: one warning line, not one per frame."""
+    import dataclasses
+
+    passes = still_life(96, 64)
+    black = dataclasses.replace(passes, albedo=np.zeros_like(passes.albedo))
+    for frame in (1, 2):
+        write_passes(tmp_path / f"dark_{frame:04d}.exr", black)
+    result = run("stylize", tmp_path / "dark_####.exr", "--frames", "1-2",
+                 "-o", tmp_path / "out_####_{style}.png", "--style", "toon")
+    assert result.returncode == 0, result.stderr
+    warnings = [line for line in result.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1, result.stderr
+    assert "Emission" in warnings[0] and "Traceback" not in result.stderr
+    assert "ToonWarning" not in result.stderr  # our line, not Python's warning format
+    assert (tmp_path / "out_0001_toon.png").exists() and (tmp_path / "out_0002_toon.png").exists()

@@ -66,7 +66,9 @@ class FrameResult:
     """What one job did.  ``error`` is a one-line message naming the file and the cause
     (None when every output was written); ``seconds`` the time the work took;
     ``timings`` named parts of it for the per-frame line, e.g. ``{"render": 5.1,
-    "stylize": 0.4}``; ``skipped`` True for a job not run because its outputs exist.
+    "stylize": 0.4}``; ``skipped`` True for a job not run because its outputs exist;
+    ``warnings`` one-line messages about the frame's passes (:class:`toon_core.ToonWarning`),
+    shown once per run however many frames repeat them.
     """
 
     job: FrameJob
@@ -74,6 +76,7 @@ class FrameResult:
     seconds: float = 0.0
     timings: dict[str, float] = field(default_factory=dict)
     skipped: bool = False
+    warnings: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:

@@ -51,6 +51,7 @@ class Progress:
             bar = total > 1 and _isatty(self.stream)
         self.lines = lines
         self._bar = None
+        self._warned: set[str] = set()
         if bar:
             from tqdm import tqdm
 
@@ -60,7 +61,17 @@ class Progress:
                              bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} frames [{elapsed}<{remaining}, {rate_fmt}]")
 
     def report(self, result: FrameResult) -> None:
-        """Advance the bar (printing a failure above it), or print the frame's line."""
+        """Advance the bar (printing a failure above it), or print the frame's line.
+
+        Each distinct warning is printed once per run, as ``warning: <message>``
+        (the same cause in another frame's file is not repeated).
+        """
+        prefix = f"{result.job.source}: "
+        for message in result.warnings:
+            cause = message.removeprefix(prefix)
+            if cause not in self._warned:
+                self._warned.add(cause)
+                self.write(f"warning: {message}")
         if self._bar is not None:
             if not result.ok:
                 self.write(frame_line(result))

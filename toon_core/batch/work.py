@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import contextlib
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Mapping
 
+from ..errors import ToonWarning
 from ..io.exr import DEFAULT_MAX_PIXELS
 from ..styles.params import StyleParams
 from .jobs import FrameJob, FrameResult
@@ -33,7 +35,8 @@ class StylizeWork:
         there with widths in pixels scaled by N, then filtered down
         (:mod:`toon_core.styles.resample`).
 
-    Returns a FrameResult (``timings={"stylize": seconds}``).  A frame's images
+    Returns a FrameResult (``timings={"stylize": seconds}``, the frame's
+    :class:`~toon_core.ToonWarning` messages in ``warnings``).  A frame's images
     are written all together or not at all: if one output fails, the ones
     already written for that frame are removed again, so ``--skip-existing``
     redoes the frame.  Exceptions propagate (the runner turns them into a
@@ -49,21 +52,12 @@ class StylizeWork:
     supersample: int = 1
 
     def __call__(self, job: FrameJob) -> FrameResult:
-        from ..io.exr import read_passes
         from ..io.image_io import write_image
-        from ..styles.stylize import stylize_many
 
         started = time.perf_counter()
-        passes = read_passes(job.source, layer=self.layer, pass_map=dict(self.pass_map) if self.pass_map else None,
-                             normal_space=self.normal_space, max_pixels=self.max_pixels)
-        if self.supersample > 1:
-            from ..styles.resample import downsample, supersampled_params
-
-            wanted = {style: supersampled_params(self.styles[style], self.supersample) for style in job.outputs}
-            images = {style: downsample(image, self.supersample)
-                      for style, image in stylize_many(passes, wanted).items()}
-        else:
-            images = stylize_many(passes, {style: self.styles[style] for style in job.outputs})
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ToonWarning)
+            images = self._images(job)
         written = []
         try:
             for style, path in job.outputs.items():
@@ -74,4 +68,23 @@ class StylizeWork:
                     path.unlink()
             raise
         seconds = time.perf_counter() - started
-        return FrameResult(job, seconds=seconds, timings={"stylize": seconds})
+        messages = tuple(dict.fromkeys(
+            " ".join(str(w.message).split()) for w in caught if issubclass(w.category, ToonWarning)))
+        for other in (w for w in caught if not issubclass(w.category, ToonWarning)):
+            warnings.showwarning(other.message, other.category, other.filename, other.lineno)
+        return FrameResult(job, seconds=seconds, timings={"stylize": seconds}, warnings=messages)
+
+    def _images(self, job: FrameJob) -> dict:
+        """Every style of ``job.outputs`` from its passes, by style name."""
+        from ..io.exr import read_passes
+        from ..styles.stylize import stylize_many
+
+        passes = read_passes(job.source, layer=self.layer, pass_map=dict(self.pass_map) if self.pass_map else None,
+                             normal_space=self.normal_space, max_pixels=self.max_pixels)
+        if self.supersample > 1:
+            from ..styles.resample import downsample, supersampled_params
+
+            wanted = {style: supersampled_params(self.styles[style], self.supersample) for style in job.outputs}
+            return {style: downsample(image, self.supersample)
+                    for style, image in stylize_many(passes, wanted).items()}
+        return stylize_many(passes, {style: self.styles[style] for style in job.outputs})
