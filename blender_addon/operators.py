@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import bpy
 import toon_core
 
@@ -13,6 +15,16 @@ from .properties import style_params
 def _cancel(operator, error: Exception) -> set[str]:
     operator.report({"ERROR"}, str(error))
     return {"CANCELLED"}
+
+
+def _stylize_last(operator, scene, params):
+    """``pipeline.stylize_last``, each distinct ToonWarning shown as a warning report."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", toon_core.ToonWarning)
+        rgba = pipeline.stylize_last(scene, params)
+    for message in dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, toon_core.ToonWarning)):
+        operator.report({"WARNING"}, message)
+    return rgba
 
 
 class TOON_OT_setup_passes(bpy.types.Operator):
@@ -43,7 +55,7 @@ class TOON_OT_render_stylized(bpy.types.Operator):
         try:
             params = style_params(scene.toon)
             pipeline.render_passes_of(scene, context.view_layer)
-            rgba = pipeline.stylize_last(scene, params)
+            rgba = _stylize_last(self, scene, params)
             pipeline.show_result(rgba)
             saved = pipeline.save_result(scene, rgba) if scene.toon.save_result else None
         except toon_core.ToonError as error:
@@ -62,7 +74,7 @@ class TOON_OT_restylize(bpy.types.Operator):
     def execute(self, context):
         scene = context.scene
         try:
-            pipeline.show_result(pipeline.stylize_last(scene, style_params(scene.toon)))
+            pipeline.show_result(_stylize_last(self, scene, style_params(scene.toon)))
         except toon_core.ToonError as error:
             return _cancel(self, error)
         return {"FINISHED"}
