@@ -160,8 +160,8 @@ def linked_box_weights(linked: np.ndarray, radius: int, step: int, size: int):
     """For each offset k = 1..r, whether pixel i reaches i + k s through unbroken links, and 1/count.
 
     ``linked`` is flat (see :func:`connected_neighbours`), ``size`` the number of
-    pixels.  Returns ([w_1, ..., w_r], inverse_count): w_k is float32 0/1 of
-    length size - k s; inverse_count (size,) is 1 / the pixels in each window.
+    pixels.  Returns ([w_1, ..., w_r], inverse_count): w_k is bool of length
+    size - k s; inverse_count (size,) float32 is 1 / the pixels in each window.
     """
     reach = linked
     weights = []
@@ -171,7 +171,7 @@ def linked_box_weights(linked: np.ndarray, radius: int, step: int, size: int):
             if reach.size <= step:
                 break
             reach = reach[:-step] & linked[(k - 1) * step:]
-        weights.append(reach.astype(np.float32))
+        weights.append(reach)  # bool: multiplying float32 by bool costs what float32 by float32 does
         count[:reach.size] += reach  # i gains i + k s
         count[k * step:] += reach  # i + k s gains i
     return weights, np.float32(1) / count
@@ -194,6 +194,10 @@ def linked_box_mean(values: np.ndarray, weights: list[np.ndarray], inverse_count
         total[k * step:] += part
     total *= inverse_count
     return total
+
+
+_MARGIN = 2
+"""Pixels of background kept around the foreground's bounding box (the links' tests read 2 a side)."""
 
 
 def smooth_light(
@@ -221,6 +225,28 @@ def smooth_light(
     """
     if radius <= 0:
         return light
+    # only the foreground's bounding box and 2 pixels around it (the depth test reads the step
+    # before and after each link): outside it every pixel is background (0, no links)
+    height, width = foreground.shape
+    rows = np.flatnonzero(np.any(foreground, axis=1))
+    if rows.size == 0:
+        return np.zeros(light.shape, np.float32)
+    top, bottom = max(rows[0] - _MARGIN, 0), min(rows[-1] + 1 + _MARGIN, height)
+    columns = np.flatnonzero(np.any(foreground[top:bottom], axis=0))
+    left, right = max(columns[0] - _MARGIN, 0), min(columns[-1] + 1 + _MARGIN, width)
+    if right - left > width * 7 // 8:  # not narrow enough to pay for copying the columns
+        left, right = 0, width
+    if (top, bottom, left, right) == (0, height, 0, width):
+        return _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio)
+    out = np.zeros(light.shape, np.float32)
+    box = slice(top, bottom), slice(left, right)
+    out[box] = _smooth_box(light[box], radius, foreground[box], depth[box], normal[box],
+                           None if identity is None else identity[box], shadow_ratio)
+    return out
+
+
+def _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio):
+    """:func:`smooth_light` over the whole of its (cropped) arrays."""
     height, width = foreground.shape
     fg = _flat(foreground)
     channels = [light] if light.ndim == 2 else [light[..., c] for c in range(light.shape[-1])]
@@ -228,7 +254,7 @@ def smooth_light(
     for channel in channels:
         flat = np.fmax(_flat(channel), np.float32(0))  # NaN -> 0
         np.fmin(flat, np.float32(1e6), out=flat)  # inf -> a large finite light
-        clean.append(np.where(fg, flat, np.float32(0)))
+        clean.append(np.multiply(flat, fg, out=flat))  # background -> 0 (flat is finite now)
     guides = _Guides(foreground, depth, normal, identity)
     guide = None
     if shadow_ratio is not None:
