@@ -106,8 +106,7 @@ def test_the_source_folder_validates_too():
 
 INSTALL_AND_USE = textwrap.dedent("""
     import json, sys
-    sys.path.append(sys.argv[1])  # bpy and NumPy only: no toon_core, no OpenEXR
-    zip_path, out = sys.argv[2], sys.argv[3]
+    zip_path, out = sys.argv[1], sys.argv[2]  # PYTHONPATH: bpy and NumPy only, no toon_core, no OpenEXR
     report = {}
     for name in ("toon_core", "OpenEXR", "tqdm", "fileseq"):
         try:
@@ -166,9 +165,9 @@ def test_installed_zip_enables_and_works_with_its_bundled_wheels(zips, tmp_path)
     user.mkdir()
     out = tmp_path / "report.json"
     result = subprocess.run(
-        [sys.executable, "-S", "-c", INSTALL_AND_USE, bare, zips["linux-x64"], out],
+        [sys.executable, "-S", "-c", INSTALL_AND_USE, zips["linux-x64"], out],
         capture_output=True, text=True, timeout=180, cwd=tmp_path,
-        env={**os.environ, "BLENDER_USER_RESOURCES": str(user), "PYTHONPATH": ""},
+        env={**os.environ, "BLENDER_USER_RESOURCES": str(user), "PYTHONPATH": str(bare)},
     )
     assert result.returncode == 0 and out.exists(), result.stdout + result.stderr
     report = json.loads(out.read_text())
