@@ -1,4 +1,4 @@
-"""Writing (and, for checks, reading) the stylised images.
+"""Writing (and, for checks, reading) the stylized images.
 
 ``.png``: 8-bit (or 16-bit) sRGB RGBA, values taken as display-referred.
 ``.exr``: float32 RGBA, linear (the sRGB encoding is undone), alpha unchanged.
