@@ -84,6 +84,8 @@ class _Guides:
         self.normal = [_flat(normal[..., c]) for c in range(3)]
         self.identity = None if identity is None else _flat(identity)
         self.inverse = np.float32(1) / _flat(depth)  # the background's tests do not matter: no links
+        # DEPTH_STEP x the inverse depth, once for both axes: max(a, b) x c == max(a c, b c) exactly
+        self.scaled_inverse = self.inverse * DEPTH_STEP
 
     def spare(self) -> np.ndarray:
         """A float32 scratch array of the image's size (the same one each time)."""
@@ -114,8 +116,8 @@ class _Guides:
         np.abs(jump, out=jump)
         # a discontinuity: a step in inverse depth larger than DEPTH_STEP of the inverse depth and
         # than DEPTH_STEP_RATIO times the steps just before and after (a plane has them equal)
-        np.maximum(inverse[:-step], inverse[step:], out=limit)
-        limit *= DEPTH_STEP
+        scaled = self.scaled_inverse
+        np.maximum(scaled[:-step], scaled[step:], out=limit)
         if n > 2 * step:
             around = np.minimum(jump[:-2 * step], jump[2 * step:], out=term[:n - 2 * step])
             around *= DEPTH_STEP_RATIO
@@ -157,11 +159,11 @@ def _strided_links(linked: np.ndarray, stride: int, step: int) -> np.ndarray:
 
 
 def linked_box_weights(linked: np.ndarray, radius: int, step: int, size: int):
-    """For each offset k = 1..r, whether pixel i reaches i + k s through unbroken links, and 1/count.
+    """For each offset k = 1..r, whether pixel i reaches i + k s through unbroken links, and the count.
 
     ``linked`` is flat (see :func:`connected_neighbours`), ``size`` the number of
-    pixels.  Returns ([w_1, ..., w_r], inverse_count): w_k is bool of length
-    size - k s; inverse_count (size,) float32 is 1 / the pixels in each window.
+    pixels.  Returns ([w_1, ..., w_r], count): w_k is bool of length
+    size - k s; count (size,) uint8 (uint16 for 2r + 1 >= 256) the pixels in each window.
     """
     reach = linked
     weights = []
@@ -174,25 +176,32 @@ def linked_box_weights(linked: np.ndarray, radius: int, step: int, size: int):
         weights.append(reach)  # bool: multiplying float32 by bool costs what float32 by float32 does
         count[:reach.size] += reach  # i gains i + k s
         count[k * step:] += reach  # i + k s gains i
-    return weights, np.float32(1) / count
+    return weights, count
 
 
-def linked_box_mean(values: np.ndarray, weights: list[np.ndarray], inverse_count: np.ndarray,
+def linked_box_mean(values: np.ndarray, weights: list[np.ndarray], count: np.ndarray,
                     step: int, *, work: np.ndarray | None = None) -> np.ndarray:
     """Flat mean of flat ``values`` over each pixel's window of linked pixels (a new array).
 
-    ``work`` is an optional scratch array of the same size.
+    ``weights`` and ``count`` as :func:`linked_box_weights` returns them; ``work``
+    is an optional scratch array of the same size.
     """
-    total = values.copy()
+    total = np.empty_like(values)
     work = np.empty_like(values) if work is None else work
     for k, weight in enumerate(weights, start=1):
         n = weight.size
         part = work[:n]
         np.multiply(values[k * step:], weight, out=part)  # v[i + k s] where linked
-        total[:n] += part
+        if k == 1:  # the first tap also starts the total (no copy of the values first)
+            np.add(values[:n], part, out=total[:n])
+            total[n:] = values[n:]
+        else:
+            total[:n] += part
         np.multiply(values[:n], weight, out=part)  # v[i] where linked
         total[k * step:] += part
-    total *= inverse_count
+    if not weights:
+        total[:] = values
+    np.divide(total, count, out=total)  # one division, not a reciprocal and a product
     return total
 
 
@@ -270,9 +279,9 @@ def _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio
         step = 1 if axis == 1 else width
         linked = guides.links(axis, guide, shadow_ratio)
         for stride, half in box_stages(radius):  # a box of 2r + 1 as boxes of 3 at growing strides
-            weights, inverse_count = linked_box_weights(_strided_links(linked, stride, step), half,
-                                                        stride * step, fg.size)
-            clean = [linked_box_mean(c, weights, inverse_count, stride * step, work=guides.spare())
+            weights, count = linked_box_weights(_strided_links(linked, stride, step), half,
+                                                stride * step, fg.size)
+            clean = [linked_box_mean(c, weights, count, stride * step, work=guides.spare())
                      for c in clean]
         if guide is not None:
             guide = clean[0] if len(clean) == 1 else _flat(luminance(np.stack(clean, axis=-1)))
