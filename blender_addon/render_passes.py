@@ -49,6 +49,7 @@ from toon_core import ToonError
 from toon_core.camera import openexr_matrices
 from toon_core.io.atomic import atomic_path
 from toon_core.io.exr import add_header_attributes
+from toon_core.pass_roles import PASS_ROLES
 
 __all__ = [
     "RenderSetupError",
@@ -66,17 +67,9 @@ class RenderSetupError(ToonError):
 
 
 # View-layer property, the name the user sees, engines that render it (None: all).
-PASSES: tuple[tuple[str, str, frozenset[str] | None], ...] = (
-    ("use_pass_combined", "Combined", None),
-    ("use_pass_z", "Depth", None),
-    ("use_pass_normal", "Normal", None),
-    ("use_pass_diffuse_color", "Diffuse Color", None),
-    ("use_pass_diffuse_direct", "Diffuse Direct", None),
-    ("use_pass_diffuse_indirect", "Diffuse Indirect", frozenset({"CYCLES"})),
-    ("use_pass_object_index", "Object Index", frozenset({"CYCLES"})),
-    ("use_pass_emit", "Emission", None),
-    ("use_pass_cryptomatte_object", "Cryptomatte Object", None),
-    ("use_pass_cryptomatte_material", "Cryptomatte Material", None),
+PASSES: tuple[tuple[str, str, frozenset[str] | None], ...] = tuple(
+    (role.view_layer_property, role.label, frozenset({"CYCLES"}) if role.cycles_only else None)
+    for role in PASS_ROLES
 )
 """What the styles use.  EEVEE has no Diffuse Indirect (its Diffuse Light is the
 Diffuse Direct pass) and no Object Index; it skips them silently.  Cryptomatte

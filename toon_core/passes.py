@@ -21,7 +21,7 @@ BACKGROUND_DEPTH = 1e9
 
 NORMAL_SPACES = ("world", "camera")
 
-IMAGE_FIELDS: dict[str, int] = {**PASSES_ROLES, "object_id": 1, "material_id": 1}
+IMAGE_FIELDS: dict[str, int] = PASSES_ROLES
 """Every per-pixel field of ``Passes`` and its channel count (1: (H, W), 3: (H, W, 3))."""
 
 

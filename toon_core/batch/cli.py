@@ -23,6 +23,7 @@ import time
 from typing import Sequence
 
 from ..errors import ParameterError, ToonError
+from ..pass_roles import PASSES_ROLES
 from ..io.exr import DEFAULT_MAX_PIXELS
 from ..styles.params import PRESETS, parameter_specs
 from .jobs import FAILED, INTERRUPTED, OK, USAGE, FrameResult, Tally, plan_jobs, skip_existing
@@ -32,8 +33,7 @@ from .style_flags import add_style_arguments, all_parameter_specs, style_params_
 from .work import StylizeWork
 
 USAGE_ERROR = USAGE  # older names
-ROLES_SHOWN = ("depth", "normal", "albedo", "light", "alpha", "object_index", "emission", "object_id",
-               "material_id")
+ROLES_SHOWN = tuple(PASSES_ROLES)
 
 
 # ----------------------------------------------------------------------------

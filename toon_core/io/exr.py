@@ -22,14 +22,14 @@ import numpy as np
 from . import cryptomatte
 from .atomic import atomic_path
 from ..errors import PassError
-from ..pass_roles import LIGHT_PARTS, PASS_ROLES, PASSES_ROLES, REQUIRED_ROLES, WHERE_TO_ENABLE
+from ..pass_roles import IDENTITY_ROLES, LIGHT_PARTS, PASS_ROLES, PASSES_ROLES, REQUIRED_ROLES, WHERE_TO_ENABLE
 from ..passes import Passes
 
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 
 _VECTOR_SUFFIXES = (("X", "Y", "Z"), ("R", "G", "B"))
 
-_ID_ROLES = {"object_id": "object", "material_id": "material"}
+_ID_ROLES = IDENTITY_ROLES
 """Identity roles (one plane each): from Cryptomatte, a pass_map channel, or the object index."""
 
 
@@ -389,7 +389,7 @@ def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
         if ranks:
             found[role] = [name for rank in ranks for name in rank]
 
-    roles = {**PASSES_ROLES, **dict.fromkeys(_ID_ROLES, 1)}
+    roles = PASSES_ROLES
     for role, name in (pass_map or {}).items():
         if role not in roles:
             raise PassError(f"pass map: unknown role {role!r}; roles are {', '.join(roles)}")
