@@ -38,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
+from toon_core.measures import hue_of, near, small_islands
+
 TARGETS = {"bands": 0.98, "bands near edges": 0.95, "hue": 0.99, "islands per 10k": 1.0}
 
 
@@ -110,48 +112,6 @@ def light_bands(passes, light_smoothing: int, layers: int) -> np.ndarray:
     from toon_core.styles.toon import band_index_of_luminance
 
     return band_index_of_luminance(shade(passes, "scene", light_smoothing=light_smoothing).light_level, layers)
-
-
-def hue_of(rgb: np.ndarray) -> np.ndarray:
-    """Chromaticity (r, g, b) / (r + g + b) of linear colours."""
-    total = rgb.sum(axis=-1, keepdims=True)
-    return np.divide(rgb, total, out=np.zeros_like(rgb), where=total > 0)
-
-
-def near(mask: np.ndarray, distance: int) -> np.ndarray:
-    """Pixels within ``distance`` (Chebyshev) of ``mask``, no wrap-around."""
-    out = mask.copy()
-    for _ in range(distance):
-        grown = out.copy()
-        grown[1:] |= out[:-1]
-        grown[:-1] |= out[1:]
-        grown[:, 1:] |= out[:, :-1]
-        grown[:, :-1] |= out[:, 1:]
-        out = grown
-    return out
-
-
-def small_islands(bands: np.ndarray, mask: np.ndarray, *, below: int = 9) -> int:
-    """4-connected regions of one band inside ``mask`` with fewer than ``below`` pixels."""
-    height, width = mask.shape
-    label = np.where(mask, np.arange(height * width).reshape(height, width), height * width)
-    same_h = mask[:, :-1] & mask[:, 1:] & (bands[:, :-1] == bands[:, 1:])
-    same_v = mask[:-1] & mask[1:] & (bands[:-1] == bands[1:])
-    while True:
-        before = label.copy()
-        left, right = label[:, :-1], label[:, 1:]
-        np.minimum(left, np.where(same_h, right, left), out=left)
-        np.minimum(right, np.where(same_h, left, right), out=right)
-        up, down = label[:-1], label[1:]
-        np.minimum(up, np.where(same_v, down, up), out=up)
-        np.minimum(down, np.where(same_v, up, down), out=down)
-        flat = label.reshape(-1)
-        inside = flat < height * width
-        flat[inside] = flat[flat[inside]]
-        if np.array_equal(before, label):
-            break
-    sizes = np.bincount(label[mask])
-    return int(np.count_nonzero((sizes > 0) & (sizes < below)))
 
 
 def object_edges(reference) -> np.ndarray:

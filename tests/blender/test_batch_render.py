@@ -29,6 +29,7 @@ from blender_addon import batch_options
 from toon_core import PRESETS, read_passes
 from toon_core.colour import luminance, srgb_decode, srgb_encode
 from toon_core.io.image_io import read_png, write_image
+from toon_core.measures import near
 from toon_core.styles.intensity import resolve_shading, shade
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -88,18 +89,6 @@ def frame_lines(result: subprocess.CompletedProcess) -> dict[int, tuple[float, f
 
 def explain(result: subprocess.CompletedProcess) -> str:
     return f"exit {result.returncode}\n--- stdout\n{result.stdout[-3000:]}\n--- stderr\n{result.stderr[-3000:]}"
-
-
-def dilate(mask: np.ndarray, steps: int) -> np.ndarray:
-    out = mask.copy()
-    for _ in range(steps):
-        grown = out.copy()
-        grown[1:] |= out[:-1]
-        grown[:-1] |= out[1:]
-        grown[:, 1:] |= out[:, :-1]
-        grown[:, :-1] |= out[:, 1:]
-        out = grown
-    return out
 
 
 def erode(mask: np.ndarray, steps: int = 2) -> np.ndarray:
@@ -254,7 +243,7 @@ def test_python_form_writes_every_style_with_its_properties(python_form_runs, sc
         darkness = toon[outer].max(axis=-1)
         assert np.median(darkness) < 64 and (darkness < 128).mean() > 0.8, "toon's outer lines are dark"
         assert toon[inner].mean() < toon[passes.foreground & ~outer & ~inner].mean() * 0.7, "inner lines darken"
-        same = ~dilate(outer | inner, 2)
+        same = ~near(outer | inner, 2)
         assert np.abs(toon[same] - debug[same]).max() <= 1, "away from its lines debug is the toon image"
 
         # toon: a few flat shades per material (object) off its lines, where the render has many

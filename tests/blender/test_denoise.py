@@ -28,6 +28,7 @@ import toon_core
 from blender_addon import render_passes
 from toon_core.colour import srgb_decode
 from toon_core.io.exr import read_exr
+from toon_core.measures import hue_of, near, small_islands
 from toon_core.styles.intensity import shade
 from toon_core.styles.toon import band_index_of_luminance
 
@@ -138,44 +139,9 @@ def bands(passes, smoothing):
     return band_index_of_luminance(shade(passes, "scene", light_smoothing=smoothing).light_level, layers)
 
 
-def near(mask, distance):
-    out = mask.copy()
-    for _ in range(distance):
-        grown = out.copy()
-        grown[1:] |= out[:-1]
-        grown[:-1] |= out[1:]
-        grown[:, 1:] |= out[:, :-1]
-        grown[:, :-1] |= out[:, 1:]
-        out = grown
-    return out
-
-
-def small_islands(labels, mask, below=9):
-    """4-connected regions of one label inside mask with fewer than ``below`` pixels (flood fill)."""
-    seen = ~mask
-    count = 0
-    height, width = mask.shape
-    for start in zip(*np.nonzero(mask)):
-        if seen[start]:
-            continue
-        stack, size, value = [start], 0, labels[start]
-        seen[start] = True
-        while stack:
-            y, x = stack.pop()
-            size += 1
-            for ny, nx in ((y - 1, x), (y + 1, x), (y, x - 1), (y, x + 1)):
-                if 0 <= ny < height and 0 <= nx < width and not seen[ny, nx] and labels[ny, nx] == value:
-                    seen[ny, nx] = True
-                    stack.append((ny, nx))
-        count += size < below
-    return count
-
-
 def hue(passes, smoothing):
     params = toon_core.PRESETS["toon"].replace(outer_lines=False, inner_lines=False, light_smoothing=smoothing)
-    rgb = srgb_decode(toon_core.stylize(passes, params)[..., :3])
-    total = rgb.sum(axis=-1, keepdims=True)
-    return np.divide(rgb, total, out=np.zeros_like(rgb), where=total > 0)
+    return hue_of(srgb_decode(toon_core.stylize(passes, params)[..., :3]))
 
 
 def test_the_denoised_light_is_closer_to_the_reference(renders):

@@ -9,7 +9,7 @@ from toon_core.styles.sketch import colour_change_ink
 from toon_core.styles.toon import band_index_of_luminance
 from toon_core.synthetic import sphere_on_floor, still_life
 
-from light_measures import near
+from toon_core.measures import near
 
 
 def ink_of(rgba):

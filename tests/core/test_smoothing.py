@@ -11,7 +11,7 @@ from toon_core.styles.smoothing import box_stages, smooth_light
 from toon_core.styles.toon import band_index_of_luminance
 from toon_core.synthetic import sphere_on_floor
 
-from light_measures import near, small_islands
+from toon_core.measures import hue_of, near, small_islands
 from synthetic_passes import flat_passes
 
 
@@ -156,12 +156,6 @@ def test_pixels_next_to_silhouettes_and_contacts_keep_their_own_light():
         own = luminance(clean.light)[rim]
         error = np.abs(luminance(out)[rim] - own) / np.maximum(own, 0.05)
         assert np.mean(error < 0.1) >= 0.97, identity is None
-
-
-def hue_of(rgb):
-    """Chromaticity (r, g, b) / (r + g + b) of linear colours."""
-    total = rgb.sum(axis=-1, keepdims=True)
-    return np.divide(rgb, total, out=np.zeros_like(rgb), where=total > 0)
 
 
 @pytest.mark.parametrize("band_source", ["light", "lit_colour"])
