@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Sequence
 
 from toon_core.batch.jobs import check_output_pattern
-from toon_core.batch.style_flags import add_style_arguments, style_params_from_args
+from toon_core.batch.style_flags import add_style_arguments, positive_int, style_params_from_args
 from toon_core.errors import ToonError
 from toon_core.io.frames import parse_frames
 
@@ -110,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     render = parser.add_argument_group("render")
     render.add_argument(
-        "--samples", type=_positive_int, default=DEFAULT_SAMPLES, metavar="N",
+        "--samples", type=positive_int, default=DEFAULT_SAMPLES, metavar="N",
         help=f"render samples per pixel (default: {DEFAULT_SAMPLES}: the passes converge fast; "
         "a beauty render needs far more)",
     )
@@ -125,17 +125,17 @@ def build_parser() -> argparse.ArgumentParser:
         "OpenImageDenoise, guided by the albedo and normal passes)",
     )
     render.add_argument(
-        "--supersample", type=_positive_int, default=1, metavar="N",
+        "--supersample", type=positive_int, default=1, metavar="N",
         help="render the passes at N times the resolution with samples/N^2 (about the same "
         "render cost) and filter the styles down to the output size (default: 1)",
     )
     size = render.add_mutually_exclusive_group()
     size.add_argument(
-        "--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
+        "--resolution", type=positive_int, nargs=2, metavar=("W", "H"),
         help="render size in pixels, at 100%% (default: the scene's size and percentage)",
     )
     size.add_argument(
-        "--percent", type=_positive_int, metavar="P",
+        "--percent", type=positive_int, metavar="P",
         help="render at P%% of the scene's resolution",
     )
     render.add_argument(
@@ -156,16 +156,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--farm-task", metavar="JSON", help=argparse.SUPPRESS)
     add_style_arguments(parser)
     return parser
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a number of at least 1, got {value}")
-    return value
 
 
 def is_blender_form(argv: Sequence[str]) -> bool:

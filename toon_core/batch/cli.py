@@ -29,7 +29,7 @@ from ..styles.params import PRESETS, parameter_specs
 from .jobs import FAILED, INTERRUPTED, OK, USAGE, FrameResult, Tally, plan_jobs, skip_existing
 from .progress import Progress
 from .runner import cpu_count, run_jobs, worker_count
-from .style_flags import add_style_arguments, all_parameter_specs, style_params_from_args  # noqa: F401  (re-exported)
+from .style_flags import add_style_arguments, all_parameter_specs, positive_int, style_params_from_args  # noqa: F401  (re-exported)
 from .work import StylizeWork
 
 USAGE_ERROR = USAGE  # older names
@@ -171,16 +171,6 @@ def _count(text: str) -> int:
     return int(value)
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"a whole number expected, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
 def add_read_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--layer", help="view layer to read (default: the first in the file)")
     parser.add_argument("--pass", dest="pass_", action="append", default=[], metavar="ROLE=NAME",
@@ -217,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     stylize.add_argument("inputs", nargs="+", metavar="INPUT", help="EXR files, or a frame pattern like shot_####.exr with --frames")
     stylize.add_argument("-o", "--output", required=True, help="output file pattern (.png or .exr) or folder")
     stylize.add_argument("--frames", help="frames for a pattern input, e.g. 1-100, 1-100x2, 1,5,9")
-    stylize.add_argument("--jobs", type=_positive, default=1, metavar="N",
+    stylize.add_argument("--jobs", type=positive_int, default=1, metavar="N",
                          help="frames processed in parallel by worker processes (default 1; capped at the "
                               "CPU count and the number of frames)")
     stylize.add_argument("--scheduler", metavar="ADDRESS",

@@ -22,6 +22,17 @@ from ..styles.params import PRESETS, STYLE_CLASSES, ParameterSpec, StyleParams, 
 __all__ = ["add_style_arguments", "all_parameter_specs", "parse_param", "style_params_from_args"]
 
 
+def positive_int(text: str) -> int:
+    """argparse type for a whole number of at least 1 (``--jobs``, ``--samples``, ``--resolution``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number of at least 1, got {value}")
+    return value
+
+
 def all_parameter_specs() -> dict[str, ParameterSpec]:
     """Every parameter of every style, by name (the first declaration's help text wins)."""
     specs: dict[str, ParameterSpec] = {}
