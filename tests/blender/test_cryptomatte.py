@@ -17,15 +17,14 @@ import pytest
 
 import toon_core
 from blender_addon import render_passes
+from scene_kit import node_material
 from toon_core.io.exr import read_exr
 
 SIZE = (128, 96)
 
 
 def material(name, colour, *, emission=False):
-    mat = bpy.data.materials.new(name)
-    if bpy.app.version < (5, 0, 0):
-        mat.use_nodes = True
+    mat = node_material(name)
     nodes = mat.node_tree.nodes
     if emission:
         for node in list(nodes):

@@ -26,6 +26,7 @@ import pytest
 
 import toon_core
 from blender_addon import render_passes
+from scene_kit import compositor_tree, cycles_scene, principled_material, world
 from toon_core.colour import srgb_decode
 from toon_core.io.exr import read_exr
 from toon_core.measures import hue_of, near, small_islands
@@ -37,24 +38,9 @@ FAST, REFERENCE = 16, 256
 V5 = bpy.app.version >= (5, 0, 0)
 
 
-def material(name, colour):
-    mat = bpy.data.materials.new(name)
-    if bpy.app.version < (5, 0, 0):
-        mat.use_nodes = True  # always on (and deprecated) from 5.0
-    bsdf = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
-    bsdf.inputs["Base Color"].default_value = (*colour, 1.0)
-    bsdf.inputs["Roughness"].default_value = 0.9
-    return mat
-
-
 def bounce_scene():
     """Floor, red wall, sphere, cube and cylinder; sun and a weak sky; Cycles CPU at SIZE."""
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.engine = "CYCLES"
-    scene.cycles.device = "CPU"
-    scene.render.resolution_x, scene.render.resolution_y = SIZE
-    scene.render.resolution_percentage = 100
+    scene = cycles_scene(SIZE)
     for op, name, colour, kwargs in (
         (bpy.ops.mesh.primitive_plane_add, "Floor", (0.8, 0.8, 0.8), dict(size=30)),
         (bpy.ops.mesh.primitive_cube_add, "RedWall", (0.8, 0.04, 0.03),
@@ -69,17 +55,12 @@ def bounce_scene():
         op(**kwargs)
         obj = bpy.context.object
         obj.name = name
-        obj.data.materials.append(material(name, colour))
+        obj.data.materials.append(principled_material(name, colour, roughness=0.9))
         if name in ("Sphere", "Cylinder"):
             bpy.ops.object.shade_smooth()
     bpy.ops.object.light_add(type="SUN", rotation=(math.radians(50), math.radians(20), math.radians(-60)))
     bpy.context.object.data.energy = 3.0
-    world = bpy.data.worlds.new("Sky")
-    if bpy.app.version < (5, 0, 0):
-        world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.6, 0.7, 0.9, 1.0)
-    world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.3
-    scene.world = world
+    world("Sky", (0.6, 0.7, 0.9), 0.3)
     bpy.ops.object.camera_add(location=(-1.5, -9.5, 4.2), rotation=(math.radians(70), 0.0, math.radians(-8)))
     scene.camera = bpy.context.object
     return scene
@@ -87,12 +68,7 @@ def bounce_scene():
 
 def user_compositor(scene, folder):
     """A compositor of the user's own, with a File Output node that would write into ``folder``."""
-    if V5:
-        tree = bpy.data.node_groups.new("User Comp", "CompositorNodeTree")
-        scene.compositing_node_group = tree
-    else:
-        scene.use_nodes = True
-        tree = scene.node_tree
+    tree = compositor_tree(scene, "User Comp")
     layers = tree.nodes.new("CompositorNodeRLayers")
     output = tree.nodes.new("CompositorNodeOutputFile")
     if V5:

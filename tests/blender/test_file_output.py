@@ -17,6 +17,7 @@ import pytest
 
 import toon_core
 from blender_addon import render_passes
+from scene_kit import compositor_tree
 from toon_core.io.exr import read_exr
 
 V5 = bpy.app.version >= (5, 0, 0)
@@ -41,14 +42,7 @@ def scene_with_file_output(folder):
     scene.camera = bpy.context.object
     render_passes.enable_passes(scene)
 
-    if V5:
-        tree = bpy.data.node_groups.new("Comp", "CompositorNodeTree")
-        scene.compositing_node_group = tree
-    else:
-        scene.use_nodes = True
-        tree = scene.node_tree
-        for node in list(tree.nodes):
-            tree.nodes.remove(node)
+    tree = compositor_tree(scene, "Comp", cleared=True)
     layers = tree.nodes.new("CompositorNodeRLayers")
     output = tree.nodes.new("CompositorNodeOutputFile")
     output.format.file_format = "OPEN_EXR_MULTILAYER"

@@ -15,6 +15,7 @@ from mathutils import Vector
 
 import toon_core
 from blender_addon import render_passes
+from scene_kit import cycles_scene, principled_material, world
 from toon_core import camera
 
 from hatch_measures import off_lattice_share, stroke_directions, stroke_spacing
@@ -24,25 +25,13 @@ DARK_INDEX = 3
 
 
 def material(name: str, grey: float):
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    mat.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (grey, grey, grey, 1.0)
-    mat.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value = 1.0
-    return mat
+    return principled_material(name, (grey, grey, grey), roughness=1.0)
 
 
 def build_scene():
     """A lit grey floor (z = 0) and a dark block on it; the sun behind the camera's right shoulder."""
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.engine = "CYCLES"
-    scene.cycles.device = "CPU"
-    scene.render.resolution_x, scene.render.resolution_y = SIZE
-    scene.render.resolution_percentage = 100
-    world = bpy.data.worlds.new("Black")
-    world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0, 0, 0, 1)
-    scene.world = world
+    scene = cycles_scene(SIZE)
+    world("Black", (0, 0, 0))
     bpy.ops.mesh.primitive_plane_add(size=40.0, location=(0, 0, 0))
     floor = bpy.context.object
     floor.data.materials.append(material("Floor", 0.5))
