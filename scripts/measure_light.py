@@ -108,10 +108,13 @@ def render(scene, path: Path, *, samples: int, denoise_light: bool):
 
 
 def light_bands(passes, light_smoothing: int, layers: int) -> np.ndarray:
+    """The toon preset's bands of the light level (with its band cleanup), at ``light_smoothing``."""
+    import toon_core
     from toon_core.styles.intensity import shade
-    from toon_core.styles.toon import band_index_of_luminance
+    from toon_core.styles.toon import toon_bands
 
-    return band_index_of_luminance(shade(passes, "scene", light_smoothing=light_smoothing).light_level, layers)
+    cleanup = toon_core.PRESETS["toon"].band_cleanup
+    return toon_bands(shade(passes, "scene", light_smoothing=light_smoothing), layers=layers, cleanup=cleanup)
 
 
 def object_edges(reference) -> np.ndarray:

@@ -31,7 +31,7 @@ from toon_core.colour import srgb_decode
 from toon_core.io.exr import read_exr
 from toon_core.measures import hue_of, near, small_islands
 from toon_core.styles.intensity import shade
-from toon_core.styles.toon import band_index_of_luminance
+from toon_core.styles.toon import toon_bands
 
 SIZE = (192, 108)
 FAST, REFERENCE = 16, 256
@@ -110,9 +110,11 @@ def renders(tmp_path_factory):
             "user_files": user_files}
 
 
-def bands(passes, smoothing):
-    layers = toon_core.PRESETS["toon"].layers
-    return band_index_of_luminance(shade(passes, "scene", light_smoothing=smoothing).light_level, layers)
+def bands(passes, smoothing, cleanup=None):
+    """The toon preset's bands of the light level (its band cleanup unless ``cleanup`` is given)."""
+    params = toon_core.PRESETS["toon"]
+    cleanup = params.band_cleanup if cleanup is None else cleanup
+    return toon_bands(shade(passes, "scene", light_smoothing=smoothing), layers=params.layers, cleanup=cleanup)
 
 
 def hue(passes, smoothing):
@@ -154,7 +156,7 @@ def test_bands_and_hue_at_the_batch_defaults_match_the_reference(renders):
     per_10k = 1e4 / fg.sum()
     islands = small_islands(ours, fg) * per_10k
     reference_islands = small_islands(truth, fg) * per_10k
-    raw_islands = small_islands(bands(raw, 0), fg) * per_10k
+    raw_islands = small_islands(bands(raw, 0, cleanup=0), fg) * per_10k
     print(f"bands {np.mean(ours[fg] == truth[fg]):.4f}, near edges {np.mean(ours[around] == truth[around]):.4f}, "
           f"hue {np.mean(close[fg]):.4f}, islands per 10k {islands:.2f} (reference {reference_islands:.2f}, "
           f"raw unsmoothed {raw_islands:.2f})")

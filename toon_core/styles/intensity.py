@@ -78,6 +78,22 @@ class Shading:
         emission = passes.emission
         # most frames (or strips of them) emit nothing: then skip the emission's arithmetic
         self.emission = emission if emission is not None and np.any(emission > 0) else None
+        self._whole: tuple[Shading, slice] | None = None  # set by rows(): (the shading of all rows, ours)
+
+    def rows(self, rows: slice) -> "Shading":
+        """The same shading over ``rows`` only, its light smoothed over all of this shading's rows.
+
+        For styles that work pixel by pixel on the kept rows of a strip whose
+        other rows are there for the smoothing's neighbourhood.
+        """
+        if rows == slice(0, self.passes.shape[0]):
+            return self
+        part = object.__new__(Shading)
+        part.passes = self.passes.crop(rows, slice(None))
+        part.mode, part.light_smoothing = self.mode, self.light_smoothing
+        part.emission = None if self.emission is None else self.emission[rows]
+        part._whole = (self, rows)
+        return part
 
     @cached_property
     def surface(self) -> np.ndarray:
@@ -93,7 +109,7 @@ class Shading:
     def _diffuse_level(self) -> np.ndarray:
         """(H, W) the light's own level, before emission is mixed in."""
         if self.mode == "scene":
-            return self._smoothed(luminance(self.passes.light))
+            return self._smoothed_light_luminance
         if self.mode == "headlight":
             return np.maximum(self.passes.camera_normals()[..., 2], np.float32(0))
         return np.ones(self.passes.shape, np.float32)
@@ -122,7 +138,7 @@ class Shading:
     def lit_colour(self) -> np.ndarray:
         albedo = self.passes.albedo
         if self.mode == "scene":
-            colour = albedo * self._smoothed(self.passes.light)
+            colour = albedo * self._smoothed_light
         elif self.mode == "headlight":
             colour = albedo * self._diffuse_level[..., None]
         else:
@@ -134,6 +150,22 @@ class Shading:
     @cached_property
     def lit_colour_luminance(self) -> np.ndarray:
         return luminance(self.lit_colour)
+
+    @cached_property
+    def _smoothed_light_luminance(self) -> np.ndarray:
+        """(H, W) the diffuse light's luminance, smoothed (scene shading)."""
+        if self._whole is not None:
+            whole, rows = self._whole
+            return whole._smoothed_light_luminance[rows]
+        return self._smoothed(luminance(self.passes.light))
+
+    @cached_property
+    def _smoothed_light(self) -> np.ndarray:
+        """(H, W, 3) the diffuse light, its channels smoothed as one (scene shading)."""
+        if self._whole is not None:
+            whole, rows = self._whole
+            return whole._smoothed_light[rows]
+        return self._smoothed(self.passes.light)
 
     def _smoothed(self, light: np.ndarray) -> np.ndarray:
         passes = self.passes
@@ -162,7 +194,7 @@ def warn_if_uncoloured(passes: Passes) -> bool:
     emission-only or unlit (glTF) materials, whose colour is only in the
     emission pass.
     """
-    step = 2 if passes.depth.size > 250_000 else 1  # every 4th pixel of a large frame tells the fraction
+    step = 4 if passes.depth.size > 250_000 else 1  # every 16th pixel of a large frame tells the fraction
     sample = (slice(None, None, step), slice(None, None, step))
     foreground = passes.foreground[sample]
     count = int(np.count_nonzero(foreground))

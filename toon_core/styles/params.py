@@ -161,6 +161,15 @@ class ToonParams(StyleParams):
         "shader). Flat shading bands the albedo's own intensity either way.",
         choices=BAND_SOURCES,
     )
+    band_cleanup: int = _param(
+        1,
+        "Passes of a 3x3 majority vote between two neighbouring bands of the light: removes "
+        "specks and one-pixel slivers of a band and smooths ragged band edges, leaving straight "
+        "edges where they are (band_source light only: texture is never cleaned; 0: the bands "
+        "exactly as quantised, as the original shader drew them).",
+        minimum=0,
+        maximum=8,
+    )
     inner_line_darkness: float = _param(
         0.3, "Inner lines are the toon colour times this.", minimum=0.0, maximum=1.0
     )

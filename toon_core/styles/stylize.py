@@ -156,11 +156,11 @@ def line_rows(params: StyleParams) -> int:
 
 
 def shared_rows(params: StyleParams) -> int:
-    """How far (in rows) the shared work looks for a style: light smoothing, lines and their width.
+    """How far (in rows) the shared work looks for a style: light smoothing, band cleanup, lines and their width.
 
     (Inner lines with hysteresis depend on whole lines: stylize_many computes
     them on the whole picture and hands each strip its rows.)"""
-    return params.light_smoothing + line_rows(params)
+    return params.light_smoothing + getattr(params, "band_cleanup", 0) + line_rows(params)
 
 
 def _has_coverage(alpha: np.ndarray | None) -> bool:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .band_cleanup import majority_bands
 from ..colour import encode_in_place, luminance, planar, srgb_decode, srgb_encode
 
 
@@ -107,9 +108,11 @@ def toon_colour(
     layers: int,
     band_source: str = "light",
     colour_mode: str = "value",
+    cleanup: int = 0,
+    rows: slice | None = None,
     out: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(H, W, 3) display-referred toon colour of a :class:`~toon_core.styles.intensity.Shading`.
+    """(h, W, 3) display-referred toon colour of a :class:`~toon_core.styles.intensity.Shading`.
 
     band_source ``light``: bands of the light level (scene: the diffuse light;
     headlight: n . v), each painted as the surface colour times the band's light,
@@ -117,25 +120,52 @@ def toon_colour(
     intensity, painted with the lit colour's hue (the original shader).  Flat
     shading bands the surface colour's own intensity either way.
     colour_mode ``channels`` quantises R, G and B of the lit colour separately.
+    cleanup : passes of the band majority vote (see :func:`toon_bands`).
+    rows : only these rows (h of them; default all), the bands cleaned with the
+        rows around them.
     """
+    height = shading.passes.shape[0]
+    rows = slice(0, height) if rows is None else slice(*rows.indices(height)[:2])
     if colour_mode == "channels":
-        return channel_colour(shading.lit_colour, layers=layers, out=out)
+        return channel_colour(shading.rows(rows).lit_colour, layers=layers, out=out)
+    around = slice(max(rows.start - cleanup, 0), min(rows.stop + cleanup, height))  # what the votes read
+    bands = toon_bands(shading.rows(around), layers=layers, band_source=band_source, cleanup=cleanup)
+    bands = bands[rows.start - around.start:rows.stop - around.start]
+    shading = shading.rows(rows)
     if shading.mode == "flat":
-        bands = band_index_of_luminance(shading.surface_luminance, layers)
         return band_colour(shading.surface, bands, layers=layers, scale="intensity",
                            base_luminance=shading.surface_luminance, out=out)
     if band_source == "lit_colour":
-        bands = band_index_of_luminance(shading.lit_colour_luminance, layers)
         lit = shading.lit_colour
         # where no light arrives, the band's hue is the surface's (black stays black)
         dark = shading.lit_colour_luminance <= 0
         base = np.where(dark[..., None], shading.surface, lit) if dark.any() else lit
         base_luminance = np.where(dark, shading.surface_luminance, shading.lit_colour_luminance)
         return band_colour(base, bands, layers=layers, scale="intensity", base_luminance=base_luminance, out=out)
-    if band_source != "light":
-        raise ValueError(f"band_source must be 'light' or 'lit_colour', got {band_source!r}")
-    bands = band_index_of_luminance(shading.light_level, layers)
     return band_colour(shading.surface, bands, layers=layers, scale="light", out=out)
+
+
+def toon_bands(shading, *, layers: int, band_source: str = "light", cleanup: int = 0) -> np.ndarray:
+    """(H, W) int band of each pixel of a :class:`~toon_core.styles.intensity.Shading`, in [0, layers - 1].
+
+    What is banded: the light level (``band_source="light"``), the lit colour's
+    luminance (``"lit_colour"``), or under flat shading the surface's own.
+    ``cleanup``: passes of the two-band majority vote over the foreground
+    (:mod:`toon_core.styles.band_cleanup`) on bands of the light (never on
+    bands that carry the surface's texture); 0 gives the bands exactly as quantised.
+    """
+    if shading.mode == "flat":
+        banded = shading.surface_luminance
+    elif band_source == "lit_colour":
+        banded = shading.lit_colour_luminance
+    elif band_source == "light":
+        banded = shading.light_level
+    else:
+        raise ValueError(f"band_source must be 'light' or 'lit_colour', got {band_source!r}")
+    bands = band_index_of_luminance(banded, layers)
+    if cleanup > 0 and layers > 1 and banded is shading.light_level:  # texture detail is not cleaned
+        bands = majority_bands(bands, shading.passes.foreground, passes=cleanup)
+    return bands
 
 
 # The toon style's entry in the style table (see toon_core/styles/stylize.py).
@@ -145,22 +175,38 @@ from .params import ToonParams  # noqa: E402
 from .registry import register_style  # noqa: E402
 
 
-def paint(work, params: ToonParams, out: np.ndarray) -> np.ndarray:
-    """The toon colour with its lines, over white, into ``out`` (h, w, 3); returns ``out``."""
-    rgb = toon_colour(work.shading(params), layers=params.layers, band_source=params.band_source,
-                      colour_mode=params.colour_mode, out=out)
-    return compose.lines_over_colour(rgb, fill=work.fill(params), outer=work.outer(params),
-                                     inner=work.inner(params), inner_darkness=params.inner_line_darkness,
-                                     debug=params.debug)
+def paint(work, params: ToonParams, out: np.ndarray, *, rows: slice | None = None) -> np.ndarray:
+    """The toon colour with its lines, over white, into ``out`` (h, w, 3); returns ``out``.
+
+    ``rows``: paint only these rows of ``out`` (the others are left as they were);
+    the light is still smoothed over all of the work's rows.
+    """
+    rows = slice(0, work.passes.shape[0]) if rows is None else rows
+    painted = out[rows]
+    toon_colour(work.shading(params), layers=params.layers, band_source=params.band_source,
+                colour_mode=params.colour_mode, cleanup=params.band_cleanup, rows=rows, out=painted)
+    compose.lines_over_colour(painted, fill=work.fill(params)[rows], outer=work.outer(params)[rows],
+                              inner=work.inner(params)[rows], inner_darkness=params.inner_line_darkness,
+                              debug=params.debug)
+    return out
+
+
+def painted_rows(work) -> slice:
+    """The rows of a strip a pixel-by-pixel style must paint: the kept ones and one more each side
+    (a partly covered background pixel takes its colour from a foreground neighbour)."""
+    height = work.passes.shape[0]
+    kept = work.kept_rows or slice(0, height)
+    return slice(max(kept.start - 1, 0), min(kept.stop + 1, height))
 
 
 def draw(work, params: ToonParams, out: np.ndarray) -> None:
-    """The toon style into the (h, w, 4) canvas ``out``."""
-    paint(work, params, out[..., :3])
-    compose.toon_alpha(out, fill=work.fill(params), outer=work.outer(params), inner=work.inner(params),
-                       transparent=params.transparent)
+    """The toon style into the (h, w, 4) canvas ``out`` (the kept rows of a strip; others unfinished)."""
+    rows = painted_rows(work)
+    paint(work, params, out[..., :3], rows=rows)
+    compose.toon_alpha(out[rows], fill=work.fill(params)[rows], outer=work.outer(params)[rows],
+                       inner=work.inner(params)[rows], transparent=params.transparent)
 
 
 # The toon combines the shading and the lines pixel by pixel (and colours partly covered background
 # pixels from a neighbour): its strips need only the shading's rows; the lines have a window of their own.
-register_style(ToonParams, draw=draw, halo=lambda params: params.light_smoothing + 6)
+register_style(ToonParams, draw=draw, halo=lambda params: params.light_smoothing + params.band_cleanup + 6)
