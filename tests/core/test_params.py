@@ -15,7 +15,7 @@ def test_presets_carry_the_documented_defaults():
     assert (toon.layers, toon.normal_threshold, toon.inner_line_darkness, toon.debug) == (5, 0.8, 0.3, False)
     assert debug.debug and debug.layers == 5
     assert (sketch.layers, sketch.threshold, sketch.outer_lines, sketch.inner_lines) == (8, 0.1, True, True)
-    assert (toon.band_source, toon.light_smoothing, sketch.band_source) == ("light", 7, "light")
+    assert (toon.band_source, toon.light_smoothing, toon.band_cleanup, sketch.band_source) == ("light", 4, 1, "light")
     assert (pen.layers, pen.white_threshold, pen.break_threshold, pen.curve) == (50, 0.8, 0.5, "square")
     assert all(p.line_width == 1 and not p.transparent for p in toon_core.PRESETS.values())
 

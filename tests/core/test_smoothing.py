@@ -8,7 +8,7 @@ import toon_core
 from toon_core.colour import luminance
 from toon_core.styles.intensity import shade
 from toon_core.styles.smoothing import box_stages, smooth_light
-from toon_core.styles.toon import band_index_of_luminance
+from toon_core.styles.toon import toon_bands
 from toon_core.synthetic import sphere_on_floor
 
 from toon_core.measures import hue_of, near, small_islands
@@ -106,8 +106,12 @@ def scene():
 DEFAULT = toon_core.PRESETS["toon"].light_smoothing
 
 
-def light_bands(passes, radius, layers=5):
-    return band_index_of_luminance(shade(passes, "scene", light_smoothing=radius).light_level, layers)
+CLEANUP = toon_core.PRESETS["toon"].band_cleanup
+
+
+def light_bands(passes, radius, layers=5, cleanup=0):
+    """The bands of the light level; ``cleanup`` passes of the toon's band cleanup (none by default)."""
+    return toon_bands(shade(passes, "scene", light_smoothing=radius), layers=layers, cleanup=cleanup)
 
 
 def test_noisy_bands_agree_with_the_noise_free_bands(scene):
@@ -134,10 +138,12 @@ def test_small_band_islands_are_rare(scene):
     clean, noisy = scene
     fg = clean.foreground
     for passes in noisy:
-        islands = small_islands(light_bands(passes, DEFAULT), fg) / fg.sum() * 1e4
+        smoothed = small_islands(light_bands(passes, DEFAULT), fg) / fg.sum() * 1e4
+        drawn = small_islands(light_bands(passes, DEFAULT, cleanup=CLEANUP), fg) / fg.sum() * 1e4
         before = small_islands(light_bands(passes, 0), fg) / fg.sum() * 1e4
-        # the issue's measure: at most 1 per 10,000 foreground pixels (measured 0.7-0.9; ~150 unsmoothed)
-        assert islands <= 1.0 and islands < before / 50
+        # the issue's measure, on the toon's bands as drawn: at most 1 per 10,000 foreground pixels
+        assert drawn <= 1.0 and drawn < before / 50, (drawn, before)
+        assert drawn < smoothed  # the cleanup removes some of the islands the smoothing leaves
 
 
 def test_pixels_next_to_silhouettes_and_contacts_keep_their_own_light():

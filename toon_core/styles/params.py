@@ -106,10 +106,11 @@ class StyleParams:
         False, "Draw outer lines where the material changes between neighbouring pixels (material_id pass)."
     )
     light_smoothing: int = _param(
-        7,
+        4,
         "Smooth the diffuse light passes over this radius in pixels before shading, "
         "to hide path-tracing noise; the smoothing stops at silhouettes, depth jumps, "
-        "creases, object boundaries and sharp shadow edges (scene shading only; 0 turns it off).",
+        "creases and object boundaries (scene shading only; 0 turns it off). Renders "
+        "through the add-on denoise the light first; raise it for noisy renders from elsewhere.",
         minimum=0,
         maximum=16,
     )

@@ -65,12 +65,13 @@ def draw(work, params: SketchParams, out: np.ndarray) -> None:
         plain = params.replace(antialias=False, outer_lines=False, inner_lines=False)
         traced = toon.paint(work, plain, planar(work.passes.shape))
         ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
-        stroke = 2 * params.line_width
-        if params.outer_lines:
-            ink = compose.union(ink, work.ink(work.outer_pairs(params), params, width=stroke))
-        if params.inner_lines:
-            ink = compose.union(ink, work.ink(work.inner_pairs(params), params, width=stroke))
-    compose.ink_on_paper(out, ink, transparent=params.transparent)
+        # the toon's lines as the tracing of a line draws them: as wide as both its edges
+        # (computed once per frame, on the whole foreground, like every style's lines)
+        stroke = params.replace(line_width=min(2 * params.line_width, 32))
+        if params.outer_lines or params.inner_lines:
+            ink = compose.union(ink, work.lines(stroke))
+    kept = work.kept_rows or slice(None)
+    compose.ink_on_paper(out[kept], ink[kept], transparent=params.transparent)
 
 
 register_style(SketchParams, draw=draw, neighbourhood=lambda params: 2)  # the traced picture's pairs
