@@ -61,23 +61,87 @@ def strongest_frequency(ink: np.ndarray) -> tuple[float, float]:
     return float(fx[peak]), float(fy[peak])
 
 
-def stroke_spacing(ink: np.ndarray) -> float:
-    """On-screen distance between strokes (px): 1 / the strongest spatial frequency."""
+def dominant_period(ink: np.ndarray) -> float:
+    """1 / the strongest spatial frequency (px): jumps by 2 where every other stroke is faint enough."""
     return 1.0 / float(np.hypot(*strongest_frequency(ink)))
+
+
+def stroke_spacing(ink: np.ndarray) -> float:
+    """On-screen distance between strokes (px), a fading stroke counting by its strength.
+
+    The patch is cut into stripes along the strokes, half the strongest wave's
+    period wide and centred on its crests (so each stroke of that wave, and each
+    stroke halfway between two of them, has a stripe of its own); a stripe's
+    strength is its mean ink relative to that of the full strokes (every fourth
+    stripe holds the same kind of stroke: the strongest kind's mean).  The spacing is
+    the stripes' total width over the sum of their strengths: a regular lattice
+    gives its period, and one whose every other stroke is (1 - q) / (1 + q) as
+    wide as the others gives period x (1 + q), continuously from the full lattice
+    (q = 0) to every other stroke gone (q = 1, twice the period), where the
+    dominant period (:func:`dominant_period`) jumps.  Stripes cut by the patch's
+    border to less than half the longest are left out.
+    """
+    fx, fy = strongest_frequency(ink)
+    frequency = float(np.hypot(fx, fy))
+    rows, cols = np.mgrid[:ink.shape[0], :ink.shape[1]]
+    half_periods = 2.0 * (cols * fx + rows * fy)
+    centre = np.angle(np.sum(ink * np.exp(2j * np.pi * half_periods))) / (2 * np.pi)
+    stripe = np.floor(half_periods - centre + 0.5).astype(np.int64)
+    stripe -= stripe.min()
+    mass = np.bincount(stripe.ravel(), weights=ink.ravel().astype(np.float64))
+    count = np.bincount(stripe.ravel())
+    kept = count >= 0.5 * count.max()
+    strength = mass[kept] / count[kept]
+    # every fourth stripe holds the same kind of stroke (full, faded or none): the full
+    # strokes' strength is the strongest kind's mean
+    kind = np.flatnonzero(kept) % 4
+    strength /= max(strength[kind == k].mean() for k in range(4) if (kind == k).any())
+    return float(0.5 / frequency * kept.sum() / strength.sum())
 
 
 def off_lattice_share(ink: np.ndarray, *, threshold: float = 0.5, tolerance: float = 0.3) -> float:
     """Share of ink pixels (coverage > threshold) farther than ``tolerance`` periods from the stroke lattice.
 
     The lattice is the strongest frequency's wave: its phase at each pixel; the
-    strokes' phase is the ink-weighted circular mean.  A regular pattern scores
+    strokes' phase is the ink-weighted circular mean (per quarter of the patch); with strokes halfway between
+    its crests too (fading ones, :func:`toon_core.styles.hatch.level_of_detail`)
+    the lattice is twice as fine.  A regular pattern scores
     near 0; stray curves and blobs between the strokes raise it.
     """
-    fx, fy = strongest_frequency(ink)
+    fx, fy = _best_lattice(ink, *strongest_frequency(ink))
     rows, cols = np.mgrid[:ink.shape[0], :ink.shape[1]]
     phase = (cols * fx + rows * fy) % 1.0
-    angle = 2 * np.pi * phase
-    centre = np.angle(np.sum(ink * np.exp(1j * angle))) / (2 * np.pi) % 1.0
+    wave = np.exp(2j * np.pi * phase)
+    # the strokes' phase in each quarter of the patch (their ink-weighted circular mean):
+    # strokes that converge slightly (a floor in perspective) drift from one lattice
+    centre = np.zeros(ink.shape)
+    half_rows, half_cols = (ink.shape[0] + 1) // 2, (ink.shape[1] + 1) // 2
+    for block in [(slice(r, r + half_rows), slice(c, c + half_cols))
+                  for r in (0, half_rows) for c in (0, half_cols)]:
+        centre[block] = np.angle(np.sum(ink[block] * wave[block])) / (2 * np.pi) % 1.0
     distance = np.abs((phase - centre + 0.5) % 1.0 - 0.5)
+    if ink[distance > 0.35].sum() > 0.1 * ink[distance < 0.15].sum():
+        # strokes halfway too (every other one fading, so the wave of the full ones is the
+        # strongest): the lattice is twice as fine, and so is the tolerance in periods
+        distance = np.minimum(distance, 0.5 - distance)
+        tolerance = tolerance / 2
     inked = ink > threshold
     return float((inked & (distance > tolerance)).sum() / max(inked.sum(), 1))
+
+
+def _best_lattice(ink: np.ndarray, fx: float, fy: float, *, reach: float = 0.03, steps: int = 25):
+    """The frequency near (fx, fy) whose wave the ink follows best: max |sum ink exp(2 pi i f . x)|.
+
+    The windowed spectrum's peak (:func:`strongest_frequency`) is off by up to its
+    window's resolution on a small patch; unwindowed, a regular lattice's coherence
+    peaks sharply at its own frequency.
+    """
+    rows, cols = np.mgrid[:ink.shape[0], :ink.shape[1]]
+    offsets = np.linspace(-reach, reach, steps)
+    best, found = -1.0, (fx, fy)
+    for dx in offsets:
+        for dy in offsets:
+            coherence = abs(np.sum(ink * np.exp(2j * np.pi * (cols * (fx + dx) + rows * (fy + dy)))))
+            if coherence > best:
+                best, found = coherence, (fx + dx, fy + dy)
+    return found

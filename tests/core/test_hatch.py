@@ -15,7 +15,7 @@ from toon_core.synthetic import still_life
 from toon_core.styles import hatch
 from toon_core.styles.params import HatchParams
 
-from hatch_measures import off_lattice_share, stroke_directions as directions, stroke_spacing
+from hatch_measures import dominant_period, off_lattice_share, stroke_directions as directions, stroke_spacing
 from synthetic_passes import grey_for_intensity
 
 WIDTH, HEIGHT = 256, 192
@@ -150,7 +150,7 @@ def test_strokes_are_thin_outside_cross_hatching(anchor, angle):
 
 
 def test_strokes_are_anti_aliased():
-    ink = inside(ink_of(wall(0.65)))
+    ink = inside(ink_of(wall(0.56)))  # one direction, strokes about 1.7 px wide
     partial = (ink > 0.05) & (ink < 0.95)
     assert partial.mean() > 0.05 and (ink > 0.95).mean() > 0.02
 
@@ -179,22 +179,96 @@ def test_strokes_move_with_the_wall_when_the_camera_pans(k, tone):
         assert screen < 0.3
 
 
-def test_a_slow_dolly_keeps_the_spacing_and_the_strokes():
+def yawed_wall(tone, yaw_degrees, *, depth=4.0, size=(WIDTH, HEIGHT)):
+    """Passes of the wall z = -depth (normal +Z) seen by a camera at the origin turned by ``yaw_degrees`` about Y."""
+    width, height = size
+    c, s = math.cos(math.radians(yaw_degrees)), math.sin(math.radians(yaw_degrees))
+    location = np.eye(4)
+    location[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+    world_to_camera, world_to_ndc = camera.openexr_matrices(
+        location, camera.perspective_projection(width, height, fov_degrees=FOV))
+    ax, _, ay, _ = (np.broadcast_to(k, (height, width)) for k in
+                    camera.unprojection_coefficients((height, width), world_to_camera, world_to_ndc))
+    rotation = np.linalg.inv(world_to_camera.astype(np.float64))[:3, :3]  # camera -> world (rows)
+    ray_z = ax * rotation[0, 2] + ay * rotation[1, 2] + rotation[2, 2]  # world z per unit of planar depth
+    normal = np.zeros((height, width, 3), np.float32)
+    normal[..., 2] = 1.0
+    return toon_core.Passes(
+        depth=(-depth / ray_z).astype(np.float32), normal=normal,
+        albedo=grey_for_intensity(np.full((height, width), tone, np.float32)),
+        world_to_camera=world_to_camera, world_to_ndc=world_to_ndc,
+    )
+
+
+def reprojection_score(before_passes, before, after_passes, after):
+    """Share of ink pixels of ``before`` whose wall point lands (within 0.15 px of a pixel centre) on ink in ``after``."""
+    world = camera.unproject_depth_to_world(before_passes.depth, before_passes.world_to_camera,
+                                            before_passes.world_to_ndc)
+    pixel = camera.ndc_to_pixel(camera.world_to_ndc_points(world, after_passes.world_to_ndc), before.shape)
+    target = np.rint(pixel).astype(int)
+    height, width = before.shape
+    inside_after = ((target[..., 0] >= 24) & (target[..., 0] < height - 24)
+                    & (target[..., 1] >= 24) & (target[..., 1] < width - 24))
+    centred = np.all(np.abs(pixel - target) <= 0.15, axis=-1)
+    chosen = (before > 0.5) & inside_after & centred
+    rows, cols = target[chosen].T
+    # (0.35 after: a turn changes the surface's depth and slant a little, so the level of detail's
+    # faded strokes may thin by a few %: still there, no longer over half the pixel)
+    return float((after[rows, cols] > 0.35).mean()), int(chosen.sum())
+
+
+@pytest.mark.parametrize("yaw", [1.0, 3.0, -2.0, 10.0])
+@pytest.mark.parametrize("tone", [0.65, 0.2])
+def test_strokes_stay_on_the_wall_when_the_camera_turns(yaw, tone):
+    """A pan (the camera turned about its vertical axis): the strokes, their direction too, stay on the wall."""
+    before_passes, after_passes = yawed_wall(tone, 0.0), yawed_wall(tone, yaw)
+    score, count = reprojection_score(before_passes, ink_of(before_passes), after_passes, ink_of(after_passes))
+    assert count > 200 and score >= 0.85, (score, count)
+    if yaw in (1.0, 3.0):  # the wall moves by about half a period across the strokes on screen
+        screen, _ = reprojection_score(before_passes, ink_of(before_passes, anchor="screen"),
+                                       after_passes, ink_of(after_passes, anchor="screen"))
+        assert screen < 0.6, screen  # strokes fixed to the picture do not follow
+    if tone > 0.55:  # and the turned camera still sees them about ``spacing`` apart (in tiles: perspective)
+        spacing = HatchParams().spacing
+        turned = ink_of(after_passes, angle=30.0)
+        tiles = [stroke_spacing(turned[64:128, left:left + 64]) for left in (16, 96, 176)]
+        assert spacing * 0.9 <= np.median(tiles) <= spacing * 1.1, tiles
+
+
+DOLLY_DEPTHS = np.geomspace(3.0, 3.0 * 2 ** 2.5, 15)
+"""Two and a half octaves of depth, so the level steps (every other stroke gone) fall in between."""
+
+
+def test_a_slow_dolly_keeps_the_spacing_at_any_depth():
+    """A 5 % dolly keeps the on-screen spacing within 10 %, across the octave steps too.
+
+    At 30 degrees: strokes at exactly 45 degrees cross every pixel at the same
+    sub-pixel phase, so each one's sampled weight varies by a few % with it and
+    the measure with them (errors up to 15 % between two depths there).
+    """
     spacing = HatchParams().spacing
-    # a depth whose level sits inside its octave (the fade and the level switch are elsewhere)
-    depth = 2.0 ** 5 / (spacing * math.sqrt(2) * 0.62) * FOCAL / 32
-    before = stroke_spacing(inside(ink_of(wall(0.65, depth=depth))))
-    after = stroke_spacing(inside(ink_of(wall(0.65, depth=depth * 0.95))))
-    assert abs(after / before - 1) <= 0.10, (before, after)
-    assert spacing / math.sqrt(2) <= before <= spacing * math.sqrt(2)
-    assert after == pytest.approx(before / 0.95, rel=0.03)  # the strokes scale with the wall
+    errors, jumps = [], []
+    for depth in DOLLY_DEPTHS:
+        before = stroke_spacing(inside(ink_of(wall(0.65, depth=depth), angle=30.0)))
+        after = stroke_spacing(inside(ink_of(wall(0.65, depth=depth * 0.95), angle=30.0)))
+        errors.append(before / spacing - 1)
+        jumps.append(after / before - 1)
+    assert max(np.abs(jumps)) <= 0.10, np.round(jumps, 3)
+    assert max(np.abs(errors)) <= 0.10, np.round(errors, 3)  # and about ``spacing`` at every depth
+
+
+def test_the_dominant_period_does_step_between_octaves():
+    """The measure of the test above is needed: the strongest frequency alone jumps at an octave step."""
+    periods = [dominant_period(inside(ink_of(wall(0.65, depth=depth)))) for depth in DOLLY_DEPTHS]
+    assert max(periods) / min(periods) > 1.5, periods
+    assert max(stroke_spacing(inside(ink_of(wall(0.65, depth=depth)))) for depth in DOLLY_DEPTHS[:3]) < 1.1 * 7
 
 
 def test_on_screen_spacing_stays_near_spacing_at_any_depth():
-    """Within an octave around ``spacing`` from 0.7 to 40 units away (57 times the distance)."""
+    """From 0.7 to 40 units away (57 times the distance): within 10 % of ``spacing``."""
     spacing = HatchParams().spacing
     found = [stroke_spacing(inside(ink_of(wall(0.65, depth=depth)))) for depth in np.geomspace(0.7, 40, 13)]
-    assert spacing / math.sqrt(2) * 0.97 <= min(found) and max(found) <= spacing * math.sqrt(2) * 1.03, found
+    assert spacing * 0.9 <= min(found) and max(found) <= spacing * 1.1, found
 
 
 def test_without_a_camera_the_strokes_are_in_screen_space():
@@ -206,11 +280,11 @@ def test_without_a_camera_the_strokes_are_in_screen_space():
 def test_strips_of_a_frame_continue_the_same_strokes():
     passes = wall(0.2, size=(64, 300))
     whole = hatch.hatch_ink(np.full((300, 64), 0.2, np.float32), np.ones((300, 64), bool),
-                            surface=hatch.surface_frame(passes)[0])
+                            surface=hatch.surface_frame(passes))
     top = passes.crop(slice(0, 150), slice(None))
     bottom = passes.crop(slice(150, 300), slice(None))
     parts = [hatch.hatch_ink(np.full((150, 64), 0.2, np.float32), np.ones((150, 64), bool),
-                             surface=hatch.surface_frame(p)[0]) for p in (top, bottom)]
+                             surface=hatch.surface_frame(p)) for p in (top, bottom)]
     np.testing.assert_array_equal(np.concatenate(parts), whole)
 
 
@@ -274,8 +348,8 @@ def test_orthographic_cameras_anchor_the_strokes_too():
     assert len(directions(inside(before))) == 1
     k = 5
     assert shift_score(before, ink_of(ortho_wall(0.65, k * 5.0 / WIDTH)), k) >= 0.85
-    spacing = HatchParams().spacing
-    assert spacing / math.sqrt(2) <= stroke_spacing(inside(before)) <= spacing * math.sqrt(2)
+    spacing = HatchParams().spacing  # (measured at 30 degrees, see test_a_slow_dolly_keeps_the_spacing_at_any_depth)
+    assert spacing * 0.9 <= stroke_spacing(inside(ink_of(ortho_wall(0.65, 0.0), angle=30.0))) <= spacing * 1.1
 
 
 def test_a_skewed_camera_anchors_the_strokes_too():

@@ -16,26 +16,30 @@ Tone
     patch's mean ink is the target whatever the angle or spacing.
 
 Strokes anchored to surfaces (``anchor="surface"`` with the camera known)
-    Each pixel's position is reconstructed from its planar depth
-    (:func:`toon_core.camera.unproject_depth`) and the stroke coordinate is the
-    position's component along a fixed direction ``d`` perpendicular to the view
-    axis: the strokes are the traces, on every surface, of a family of parallel
-    planes fixed in the world.  So they are seamless over any geometry (no
-    per-normal projection seams), at ``angle`` on screen on surfaces facing the
-    camera, and they stay on the surfaces when the camera translates (pan, truck,
-    crane, dolly): only the camera's rotation orients ``d``.  Those planes all
-    contain the view axis, so on surfaces parallel to it (a floor under a level
-    camera) the crossing directions come from planes of constant depth instead
-    (:func:`surface_directions`), blended by how much the surface faces the camera.
-    To keep the on-screen spacing near ``spacing`` px at every depth, the world
-    period is chosen per pixel among powers of two (levels) from the stroke
-    coordinate's screen gradient; between two levels the lines of the finer level
-    that are not in the coarser one (every other line) fade out and the others
-    widen to keep the coverage (the "infinite zoom" of Benard et al., Dynamic
-    Solid Textures, 2010).  The result depends only on the pixel's own position
-    and depth: no frame-wide statistic, so nothing pops when a slow dolly crosses
-    a threshold, strips of rows give the same picture as the whole, and a
-    sideways move of the camera moves every stroke with its surface.
+    Each pixel's world position is reconstructed from its planar depth
+    (:func:`toon_core.camera.unprojection_coefficients`) and the strokes are the
+    traces, on the surfaces, of families of parallel planes fixed in the world:
+    the planes ``-sin(a) u + cos(a) v = k x period`` of a frame (u, v) of two world
+    axes chosen by the surface's normal (the two other than the normal's largest
+    component, :data:`FRAME_AXES`; triplanar mapping without blending).  So the
+    pattern is a function of the world position and the surface alone: when the
+    camera pans, dollies or rotates the strokes stay on the surfaces (with their
+    direction); a face seen head-on shows them at ``angle`` (+90, +45 degrees).
+    Where the normal's largest component changes (a 45 degree edge of a rounded
+    shape) the frame changes: the strokes keep their direction and spacing there
+    but not their phase.
+    To keep the on-screen spacing at ``spacing`` px at every depth, the world
+    period is chosen per pixel among powers of two (levels) from the plane
+    coordinate's screen gradient, so that the lines are between spacing / 2 and
+    spacing apart on screen; every other line (those not in the next, coarser
+    level) fades continuously over the whole octave while the others widen to keep
+    the coverage: a line faded by q counts as (1 - q) / (1 + q) of one and the
+    effective spacing stays ``spacing`` exactly (:func:`level_of_detail`; the
+    "infinite zoom" of Benard et al., Dynamic Solid Textures, 2010).  The result
+    depends only on the pixel's own position, normal and depth steps: no
+    frame-wide statistic, so nothing pops during a slow dolly, strips of rows
+    give the same picture as the whole, and a camera move moves every stroke
+    with its surface.
 
 Strokes in screen space (``anchor="screen"`` or no camera)
     The stroke coordinate is the pixel position itself: ``spacing`` px apart.
@@ -64,15 +68,6 @@ FIRST_SLOPES = (0.3, 0.15)
 
 SECOND_SLOPE = 0.25
 """How fast direction 2 still widens per unit of darkness below the second cross level."""
-
-FADE_START = 0.5
-"""Fraction of a level's depth octave after which its in-between lines start to fade."""
-
-OFFSET_MODULUS = 2.0 ** 11
-"""Scene units: the camera's offset along a stroke normal is reduced modulo this (periods up to 1024 units)."""
-
-LEVEL_OFFSET = 0.5
-"""Levels are centred on ``spacing``: full-lattice spacing runs from sqrt(2) x spacing down."""
 
 
 def tone_darkness(intensity: np.ndarray, *, white_threshold: float = 0.8) -> np.ndarray:
@@ -266,61 +261,92 @@ def _one_sided_steps(z: np.ndarray, out_cols: np.ndarray, out_rows: np.ndarray) 
             out[...] = 0
             continue
         step = np.diff(z, axis=axis)
-        size = np.abs(step)
         if axis == 1:
             first, last, inner = out[:, :1], out[:, -1:], out[:, 1:-1]
             head, tail, forward, backward = step[:, :1], step[:, -1:], step[:, 1:], step[:, :-1]
-            smaller = np.less(size[:, 1:], size[:, :-1])
         else:
             first, last, inner = out[:1], out[-1:], out[1:-1]
             head, tail, forward, backward = step[:1], step[-1:], step[1:], step[:-1]
-            smaller = np.less(size[1:], size[:-1])
         first[...] = head
         last[...] = tail
-        np.copyto(inner, backward)
-        np.copyto(inner, forward, where=smaller)
+        if inner.size:
+            # the step of the smaller size: backward + (|forward| < |backward|) x (forward - backward)
+            smaller = np.less(np.abs(forward), np.abs(backward))
+            np.subtract(forward, backward, out=inner)
+            inner *= smaller
+            inner += backward
+
+
+FRAME_AXES = ((1, 2), (0, 2), (0, 1))
+"""World axes (u, v) of the stroke frame of surfaces whose normal is mostly along world X, Y, Z.
+
+Strokes at ``angle`` are the traces of the planes ``-sin(angle) u + cos(angle) v =
+k x period``.  The axes' signs (u = sign(n_x) Y, v = Z along X; u = -sign(n_y) X,
+v = Z along Y; u = X, v = sign(n_z) Y along Z) make every frame right-handed about
+the outward normal (u right and v up when the face is seen head-on from outside,
+with Z up as in Blender): every face seen head-on shows the strokes at ``angle``,
+and neighbouring faces continue them in the same direction (rotated by 0 or 180
+degrees) except between the +-X faces and the +-Z ones, where they turn by 90
+degrees (no choice of axis-aligned frames avoids that on all twelve edges).
+"""
 
 
 class SurfaceFrame:
-    """What anchored strokes need, for one image (or crop) of planar depth and its camera.
+    """What anchored strokes need, for one image (or crop) of planar depth, its normals and camera.
 
-    depth : (h, w) planar depth; world_to_camera, world_to_ndc : the image's matrices
-    (or, for a crop, the frame's ``world_to_ndc`` with the crop's ``origin`` and the
-    ``frame_shape``: then every crop computes the same bits).
+    depth : (h, w) planar depth; normal : (h, w, 3) unit normals, in world space
+    (``normal_space="world"``) or camera space; world_to_camera, world_to_ndc :
+    the image's matrices (or, for a crop, the frame's ``world_to_ndc`` with the
+    crop's ``origin`` and the ``frame_shape``: then every crop computes the same bits).
 
-    Camera-space positions are ``x = z * ax + bx``, ``y = z * ay + by`` with
-    per-column and per-row coefficients (:func:`toon_core.camera.unprojection_coefficients`);
-    their change from pixel to pixel uses the depth step on the side where the
-    surface continues.  :meth:`at` gathers what the strokes need at chosen pixels.
+    Each pixel's world position is ``P = C + z A + B`` (``C`` the camera, ``A``,
+    ``B`` the world components of its ray's slope and offset, per column and per
+    row for every usual camera, :func:`toon_core.camera.unprojection_coefficients`).
+    Its stroke frame (u, v) is two world axes chosen by the normal's largest
+    component (:data:`FRAME_AXES`): the strokes depend on the world position and
+    the surface only, so they stay on the surfaces whatever the camera does.
+    Their change from pixel to pixel uses the depth step on the side where the
+    surface continues.  :meth:`at` computes, at chosen pixels of a block of rows,
+    the frame coordinates and their screen metric.
     """
 
-    def __init__(self, depth: np.ndarray, world_to_camera, world_to_ndc, *,
-                 origin: tuple[int, int] = (0, 0), frame_shape: tuple[int, int] | None = None,
-                 foreground: np.ndarray | None = None):
+    def __init__(self, depth: np.ndarray, world_to_camera, world_to_ndc, *, normal: np.ndarray | None = None,
+                 normal_space: str = "world", origin: tuple[int, int] = (0, 0),
+                 frame_shape: tuple[int, int] | None = None, foreground: np.ndarray | None = None):
         if foreground is None:
             foreground = np.isfinite(depth) & (depth < 1e9)
         self.shape = depth.shape
+        if normal is None:  # every surface facing the camera
+            normal = np.zeros(depth.shape + (3,), np.float32)
+            normal[..., 2] = 1
+            normal_space = "camera"
+        inverse = np.linalg.inv(np.asarray(world_to_camera, np.float64))
+        rotation = inverse[:3, :3]  # camera -> world directions (row vectors)
+        self.rotation, self.position = rotation, inverse[3, :3]
+        self.depth, self.foreground, self.normal = depth, foreground, normal
+        self.normal_to_world = None if normal_space == "world" else rotation.astype(np.float32)
         coefficients = cam.unprojection_coefficients(depth.shape, world_to_camera, world_to_ndc,
                                                      origin=origin, frame_shape=frame_shape)
-        inverse = np.linalg.inv(np.asarray(world_to_camera, np.float64))
-        self.rotation = inverse[:3, :3]  # camera -> world directions (row vectors)
-        self.position = inverse[3, :3]  # the camera in the world
-        self.depth, self.foreground = depth, foreground  # read block by block (:meth:`depth_steps`)
-        ax, bx, ay, by = coefficients
-        if cam.separable(world_to_camera, world_to_ndc):
-            # x = z ax(column) + bx(column), y = z ay(row) + by(row), linear in the position
+        ax, bx, ay, by = (np.asarray(c, np.float64) for c in coefficients)
+        self.separable = cam.separable(world_to_camera, world_to_ndc)
+        if self.separable:
             steps = cam.unprojection_steps(world_to_camera, world_to_ndc, frame_shape or depth.shape)
-            self.separable = True
-            self.columns = {"ax": _constant_or(ax[0]), "bx": _constant_or(bx[0])}
-            self.rows = {"ay": _constant_or(ay[:, 0]), "by": _constant_or(by[:, 0])}
-            self.steps = dict(zip(("ax", "bx", "ay", "by"), (np.float32(v) for v in steps)))
+            self.steps = tuple(np.float32(v) for v in steps)  # (ax, bx) per column, (ay, by) per row
+            ax, bx, ay, by = ax[0], bx[0], ay[:, 0], by[:, 0]
+            # world components: A_j = ax R0j + ay R1j + R2j, B_j = C_j + bx R0j + by R1j, as a
+            # per-column and a per-row part (exact constants when they do not vary)
+            self.slope = [(_constant_or(ax * rotation[0, j]), _constant_or(ay * rotation[1, j] + rotation[2, j]))
+                          for j in range(3)]
+            self.offset = [(_constant_or(bx * rotation[0, j]), _constant_or(by * rotation[1, j] + self.position[j]))
+                           for j in range(3)]
         else:  # skewed: per-pixel coefficients and their finite differences
-            self.separable = False
-            names = ("ax", "bx", "ay", "by")
-            self.full = {name: np.ascontiguousarray(np.broadcast_to(c, depth.shape))
-                         for name, c in zip(names, coefficients)}
-            self.full_steps = {name: tuple(np.gradient(c, axis=axis).astype(np.float32) for axis in (1, 0))
-                               for name, c in self.full.items()}
+            full = [np.broadcast_to(c, depth.shape) for c in (ax, bx, ay, by)]
+            self.full = [(full[0] * rotation[0, j] + full[2] * rotation[1, j] + rotation[2, j]).astype(np.float32)
+                         for j in range(3)], \
+                        [(full[1] * rotation[0, j] + full[3] * rotation[1, j] + self.position[j]).astype(np.float32)
+                         for j in range(3)]
+            self.full_steps = [tuple(np.gradient(c, axis=axis).astype(np.float32) for axis in (1, 0))
+                               for c in full]  # d(ax, bx, ay, by) / d(column, row)
 
     def depth_steps(self, rows: slice = slice(None)):
         """(z, z_cols, z_rows) of the ``rows``: foreground depth (0 elsewhere) and its one-sided steps.
@@ -330,128 +356,151 @@ class SurfaceFrame:
         """
         start, stop, _ = rows.indices(self.shape[0])
         low, high = max(start - 1, 0), min(stop + 1, self.shape[0])
-        z = np.where(self.foreground[low:high], self.depth[low:high], np.float32(0)).astype(np.float32, copy=False)
+        z = np.multiply(self.depth[low:high], self.foreground[low:high], dtype=np.float32)
         z_cols, z_rows = np.empty_like(z), np.empty_like(z)
         _one_sided_steps(z, z_cols, z_rows)
         inner = slice(start - low, stop - low)
         return z[inner], z_cols[inner], z_rows[inner]
 
-    def at(self, chosen: np.ndarray, rows: slice = slice(None)) -> dict:
-        """What :meth:`phase` needs at the ``chosen`` pixels, as 1-D float32 arrays or scalars.
+    def _classes(self, rows: slice):
+        """(along_x, along_z, flip_u, flip_v) per pixel of the ``rows``, bool.
 
-        ``chosen`` : bool, the image's shape, or that of its ``rows`` (a slice).
+        along_x, along_z : the normal is mostly along world X (u is Y), along Z (v is Y);
+        flip_u, flip_v : u, v point the other way (the frame's signs, see :data:`FRAME_AXES`).
         """
-        z, z_cols, z_rows = self.depth_steps(rows)
-        z = z[chosen]
-        base = {"z": z, "z_cols": z_cols[chosen], "z_rows": z_rows[chosen]}
+        n = self.normal[rows]
+        planes = [n[..., j] for j in range(3)]
+        if self.normal_to_world is not None:  # camera-space normals: into the world
+            r = self.normal_to_world
+            planes = [planes[0] * r[0, j] + planes[1] * r[1, j] + planes[2] * r[2, j] for j in range(3)]
+        nx, ny, nz = (np.abs(p) for p in planes)
+        along_z = np.greater(nz, np.maximum(nx, ny))
+        along_x = np.greater(nx, ny)
+        along_x &= ~along_z
+        # u = sign(n_x) Y along X, -sign(n_y) X along Y, X along Z; v = Z, or sign(n_z) Y along Z
+        flip_u = np.where(along_x, np.less(planes[0], 0), np.greater(planes[1], 0))
+        flip_u &= ~along_z
+        flip_v = np.less(planes[2], 0)
+        flip_v &= along_z
+        return along_x, along_z, flip_u, flip_v
+
+    def _grid(self, table, j, rows, shape):
+        """The world component j of a (per-column, per-row) table over the ``rows``: a scalar or (rows, w)."""
+        columns, per_row = table[j]
+        per_row = per_row if np.isscalar(per_row) else per_row[rows, None]
+        if np.isscalar(columns):
+            if np.isscalar(per_row):
+                return np.float32(columns + per_row)
+            return np.broadcast_to(per_row + columns, shape)
+        return np.broadcast_to(np.add(columns[None, :], per_row, dtype=np.float32), shape)
+
+    def at(self, chosen: np.ndarray, rows: slice = slice(None)):
+        """(u, v, a, b, d) at the ``chosen`` pixels (bool, the shape of the ``rows``), 1-D float32.
+
+        u, v : the world position's coordinates along the pixel's frame axes (scene units);
+        a, b, d : their screen metric, |grad u|^2, grad u . grad v, |grad v|^2 (units^2/px^2),
+        so a family of planes ``-s u + c v = const`` has the screen gradient
+        ``sqrt(s^2 a - 2 s c b + c^2 d)``.
+        """
+        z, z_cols, z_rows = (x[chosen] for x in self.depth_steps(rows))
+        along_x, along_z, flip_u, flip_v = (x[chosen] for x in self._classes(rows))
+        shape = chosen.shape
+        r = self.rotation
         if self.separable:
-            for name, table in (("ax", self.columns), ("bx", self.columns), ("ay", self.rows), ("by", self.rows)):
-                value = table[name]
-                if not np.isscalar(value):  # per column or per row, spread over the image
-                    spread = value[None, :] if name[1] == "x" else value[rows, None]
-                    value = np.broadcast_to(spread, chosen.shape)[chosen]
-                base[name] = value
-            step = self.steps  # the changes z * a + b, computed by phase (no arrays to gather)
-            base["x_cols"] = (step["ax"], step["bx"])
-            base["x_rows"] = None
-            base["y_cols"] = None
-            base["y_rows"] = (step["ay"], step["by"])
+            slopes = [self._grid(self.slope, j, rows, shape) for j in range(3)]
+            offsets = [self._grid(self.offset, j, rows, shape) for j in range(3)]
+            sax, sbx, say, sby = self.steps
+            across = z * sax
+            if sbx != 0:
+                across += sbx
+            down = z * say
+            if sby != 0:
+                down += sby
         else:
-            for name in ("ax", "bx", "ay", "by"):
-                base[name] = self.full[name][rows][chosen]
-            for axis_name in ("x", "y"):
-                (a_cols, a_rows), (b_cols, b_rows) = self.full_steps["a" + axis_name], self.full_steps["b" + axis_name]
-                base[axis_name + "_cols"] = z * a_cols[rows][chosen] + b_cols[rows][chosen]
-                base[axis_name + "_rows"] = z * a_rows[rows][chosen] + b_rows[rows][chosen]
-        return base
+            slopes = [c[rows] for c in self.full[0]]
+            offsets = [c[rows] for c in self.full[1]]
+        frame = []
+        for pick, first, second in ((along_x, 1, 0), (along_z, 1, 2)):  # u: Y where along X, else X; v: Y where along Z, else Z
+            slope = _choose(pick, *(_at(slopes[k], chosen) for k in (first, second)))
+            offset = _choose(pick, *(_at(offsets[k], chosen) for k in (first, second)))
+            coordinate = np.multiply(z, slope)
+            coordinate += offset
+            if self.separable:  # d/dcolumn = z_cols A + (z sax + sbx) R0, d/drow = z_rows A + (z say + sby) R1
+                r0 = _choose(pick, np.float32(r[0, first]), np.float32(r[0, second]))
+                r1 = _choose(pick, np.float32(r[1, first]), np.float32(r[1, second]))
+                cols = np.multiply(z_cols, slope)
+                cols += across * r0
+                rws = np.multiply(z_rows, slope)
+                rws += down * r1
+            else:
+                (axc, axr), (bxc, bxr), (ayc, ayr), (byc, byr) = ((s[0][rows][chosen], s[1][rows][chosen])
+                                                                  for s in self.full_steps)
+                r0 = _choose(pick, np.float32(r[0, first]), np.float32(r[0, second]))
+                r1 = _choose(pick, np.float32(r[1, first]), np.float32(r[1, second]))
+                cols = z_cols * slope + (z * axc + bxc) * r0 + (z * ayc + byc) * r1
+                rws = z_rows * slope + (z * axr + bxr) * r0 + (z * ayr + byr) * r1
+            frame.append((coordinate, cols, rws))
+        (u, uc, ur), (v, vc, vr) = frame
+        if flip_u.any():  # the frame's signs: u, v and their cross term change sign, not the squares
+            u *= _signs(flip_u)
+        if flip_v.any():
+            v *= _signs(flip_v)
+        a = np.multiply(uc, uc)
+        a += np.square(ur)
+        b = np.multiply(uc, vc)
+        b += np.multiply(ur, vr, out=ur)
+        d = np.multiply(vc, vc, out=vc)
+        d += np.square(vr, out=vr)
+        flip = np.not_equal(flip_u, flip_v, out=flip_u)
+        if flip.any():
+            b *= _signs(flip)
+        return u, v, a, b, d
 
-    def phase(self, direction, base: dict):
-        """(coordinate, offset, gradient) of strokes across a camera-space ``direction``, at ``base`` (:meth:`at`).
 
-        The stroke coordinate is the world position's component along the world
-        direction the camera sees as ``direction`` (a 3-vector, +X right, +Y up,
-        +Z forward): ``coordinate + offset`` in scene units (``offset``, a float,
-        is the camera's own share), and ``gradient`` its change per pixel on
-        screen (units/px).  Strokes at angle a on screen: direction (cos, sin, 0)
-        of a + 90 degrees.
-        """
-        world = np.asarray(direction, np.float64) @ self.rotation
-        world /= np.linalg.norm(world)
-        # position_world . d = position_camera . (R d) + camera . d
-        k = self.rotation @ world
-        offset = float(self.position @ world)
-        kx, ky, kz = (np.float32(v) if abs(v) > 1e-7 else None for v in k)
-        # coordinate = z * alpha + beta, alpha = kx ax + ky ay + kz, beta = kx bx + ky by
-        alpha = _weighted([(kx, base["ax"]), (ky, base["ay"])], constant=kz)
-        alpha = np.float32(0) if alpha is None else alpha
-        coordinate = base["z"] * alpha
-        beta = _weighted([(kx, base["bx"]), (ky, base["by"])])
-        if beta is not None:
-            coordinate += beta
-        gradient = None
-        for step, x_change, y_change in (("z_cols", "x_cols", "y_cols"), ("z_rows", "x_rows", "y_rows")):
-            g = base[step] * alpha
-            for weight, change in ((kx, base[x_change]), (ky, base[y_change])):
-                if weight is None or change is None:
-                    continue
-                if isinstance(change, tuple):  # z * a + b (separable cameras)
-                    a, b = change
-                    if a != 0:
-                        g += base["z"] * (weight * a)
-                    if b != 0:
-                        g += weight * b
-                else:
-                    g += change * weight
-            g *= g
-            gradient = g if gradient is None else np.add(gradient, g, out=gradient)
-        return coordinate, offset, np.sqrt(gradient, out=gradient)
+def _signs(flip: np.ndarray) -> np.ndarray:
+    """-1 where ``flip``, else 1 (float32)."""
+    signs = np.multiply(flip, np.float32(-2), dtype=np.float32)
+    signs += np.float32(1)
+    return signs
+
+
+def _at(value, chosen):
+    """A scalar as it is; a (rows, w) array (or a broadcast one) at the chosen pixels."""
+    return value if np.isscalar(value) else value[chosen]
+
+
+def _choose(pick, when, otherwise):
+    """``when`` where ``pick`` else ``otherwise`` (scalars or 1-D arrays); a scalar when both are the same scalar."""
+    if np.isscalar(when) and np.isscalar(otherwise) and when == otherwise:
+        return np.float32(when)
+    return np.where(pick, when, otherwise).astype(np.float32, copy=False)
 
 
 def _constant_or(values: np.ndarray):
-    """A float32 scalar when every value is the same (exactly), else the 1-D array."""
+    """A float32 scalar when every value is the same (exactly, in float32), else the 1-D float32 array."""
     values = np.ascontiguousarray(values, dtype=np.float32)
     return np.float32(values[0]) if np.all(values == values[0]) else values
 
 
-def _weighted(terms, constant=None):
-    """sum(weight * value) over the terms whose weight and value exist (arrays or scalars), plus ``constant``.
+def level_of_detail(scaled_gradient: np.ndarray, spacing: float):
+    """(scale, period, thinning) per pixel from ``spacing`` x a stroke coordinate's screen gradient (units/px).
 
-    None if nothing is left; a scalar if every value is a scalar.
+    Fine strokes are ``1 / scale`` scene units apart (a power of two), chosen so that
+    their on-screen ``period`` (px) lies in (spacing / 2, spacing]; every other one
+    (odd multiples) is ``thinning`` = q of the way to vanishing, the others widen by
+    as much (see :func:`stroke_ink`): ``q = spacing / period - 1``, 0 where the period is ``spacing`` and 1 where it
+    reaches spacing / 2, where the coarser level (twice the period, every other
+    stroke at full weight) takes over without a jump.  A fading stroke counts as
+    (1 - q) / (1 + q) of one, so the strokes' effective spacing, period x (1 + q),
+    is exactly ``spacing`` at every depth: a dolly changes the strokes' width and
+    weight, never their spacing.
+
+    spacing x gradient = m x 2^e with m in [0.5, 1) (``np.frexp``), read from the
+    float32 bits: scale = 2^(1 - e) (biased exponent 254 - (e + 126)), period
+    spacing / (2 m), q = 2 m - 1.  ``scaled_gradient`` is overwritten.  A zero
+    gradient draws the finest level (scale 2, m = 0.5), as frexp(0) would.
     """
-    out = None
-    for weight, value in terms:
-        if weight is None or value is None or (not isinstance(value, np.ndarray) and value == 0):
-            continue
-        term = value * weight
-        if out is None:
-            out = term
-        elif isinstance(out, np.ndarray) and isinstance(term, np.ndarray):
-            out = np.add(out, term, out=out)
-        else:
-            out = out + term
-    if constant is not None:
-        if isinstance(out, np.ndarray):
-            out += constant
-        else:
-            out = constant if out is None else out + constant
-    return out
-
-
-def level_of_detail(gradient: np.ndarray, spacing: float):
-    """(scale, period, thinning) per pixel from a stroke coordinate's screen gradient (units/px, float32).
-
-    The world period is ``1 / scale``, a power of two of scene units, chosen so
-    that its on-screen ``period`` (px) lies in (spacing / sqrt 2, spacing * sqrt 2];
-    ``thinning`` (1 - the odd strokes' weight, see :func:`stroke_ink`) thins every
-    other stroke out over the upper half of the octave (where the period is below
-    ``spacing``), so the next level, twice the period, takes over without a jump.
-
-    gradient * spacing * sqrt 2 = m * 2^e with m in [0.5, 1) (``np.frexp``), read
-    from the float32 bits: the level is e - 1, so scale = 2^(1 - e) has the biased
-    exponent 254 - (e + 126); m is the mantissa bits under the exponent of 0.5.
-    A zero gradient draws the finest level (m = 0.5, scale 2), as frexp(0) would.
-    """
-    mantissa = np.multiply(gradient, np.float32(spacing * math.sqrt(2.0)))
+    mantissa = scaled_gradient
     bits = mantissa.view(np.int32)
     exponent = np.bitwise_and(bits, np.int32(0x7F800000))
     flat = (exponent == 0) if exponent.size and exponent.min() == 0 else None
@@ -461,52 +510,26 @@ def level_of_detail(gradient: np.ndarray, spacing: float):
     if flat is not None:
         scale[flat] = 2
         mantissa[flat] = 0.5
-    period = np.divide(np.float32(spacing / math.sqrt(2.0)), mantissa)  # = 2^(e-1) / gradient
-    thinning = np.multiply(mantissa, np.float32(4), out=mantissa)  # 1 - min(4 - 4 m, 1)
-    thinning -= np.float32(3)
-    return scale, period, np.maximum(thinning, np.float32(0), out=thinning)
+    period = np.divide(np.float32(spacing / 2), mantissa)
+    thinning = np.add(mantissa, mantissa, out=mantissa)
+    thinning -= np.float32(1)
+    return scale, period, thinning
 
 
-def surface_directions(angle: float):
-    """Camera-space stroke normals of the anchored strokes, per direction: (facing, grazing).
-
-    Facing surfaces get planes perpendicular to the screen (strokes at exactly
-    ``angle``, +90, +45 degrees on a wall that faces the camera).  Those planes all
-    contain the view axis, so on a surface parallel to it (a floor under a level
-    camera, a side wall) every direction would draw the same lines; there the
-    second direction comes from planes of constant depth (lines along the
-    horizon on a floor, following the silhouette near the rim of a round object),
-    and the third direction's ink is drawn by those strokes too (widening them):
-    any third family there runs nearly parallel to one of the first two and
-    beats with it.  Direction 1 is the same everywhere (on a floor: lines towards
-    the vanishing point), so single hatching never mixes two kinds of strokes.
-    """
-    normals = []
-    for a in direction_angles(angle):
-        n = math.radians(a + 90.0)
-        normals.append(np.array([math.cos(n), math.sin(n), 0.0]))
-    forward = np.array([0.0, 0.0, 1.0])
-    return ((normals[0], None), (normals[1], forward), (normals[2], None))
-
-
-FACING_RANGE = (0.2, 0.45)
-"""|n . view axis| below the first value uses the grazing strokes, above the second the facing ones."""
-
-
-def _anchored_ink(surface: SurfaceFrame, direction, coverage, spacing: float, base: dict) -> np.ndarray:
-    coordinate, offset, gradient = surface.phase(direction, base)
-    scale, period, thinning = level_of_detail(gradient, spacing)
-    # The camera's own offset, reduced in float64 so far-away cameras keep their
-    # precision; modulo a power of two (of scene units) at least twice any level's
-    # period, so every level keeps its odd and even strokes.
-    coordinate += np.float32(math.fmod(offset, OFFSET_MODULUS))
-    coordinate *= scale
-    return _strokes(coordinate, period, coverage, thinning)
-
-
-def _sliced(base: dict, part) -> dict:
-    """``base`` at a slice, an index array or a bool mask of its pixels."""
-    return {k: (v[part] if isinstance(v, np.ndarray) else v) for k, v in base.items()}
+def _anchored_ink(frame, angle: float, coverage: np.ndarray, spacing: float) -> np.ndarray:
+    """Ink of the anchored strokes at ``angle`` in the pixels' frames; ``frame`` = (u, v, a, b, d) of :meth:`SurfaceFrame.at`."""
+    u, v, a, b, d = frame
+    s, c = math.sin(math.radians(angle)), math.cos(math.radians(angle))
+    phase = np.multiply(v, np.float32(c))
+    phase -= np.multiply(u, np.float32(s))
+    # (spacing x the phase's screen gradient)^2 from the metric, then the level of detail
+    gradient = np.multiply(a, np.float32(spacing * spacing * s * s))
+    gradient += np.multiply(b, np.float32(-2 * spacing * spacing * s * c))
+    gradient += np.multiply(d, np.float32(spacing * spacing * c * c))
+    np.maximum(gradient, np.float32(0), out=gradient)  # rounding never makes it negative
+    scale, period, thinning = level_of_detail(np.sqrt(gradient, out=gradient), spacing)
+    phase *= scale
+    return _strokes(phase, period, coverage, thinning)
 
 
 def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: float, *,
@@ -565,7 +588,6 @@ def hatch_ink(
     cross_level_1: float = 0.55,
     cross_level_2: float = 0.3,
     surface: SurfaceFrame | None = None,
-    facing: np.ndarray | None = None,
     origin: tuple[int, int] = (0, 0),
 ) -> np.ndarray:
     """(h, w) float32 ink coverage in [0, 1] of the hatching.
@@ -581,8 +603,6 @@ def hatch_ink(
         and a third (+45 degrees) direction is added.
     surface : strokes anchored to the surfaces (see :class:`SurfaceFrame`);
         None for screen-space strokes.
-    facing : (h, w) |camera-space normal z| in [0, 1], for anchored strokes
-        (see :func:`surface_directions`); None counts every surface as facing.
     origin : (row, column) of this image in the whole frame (screen space only).
     """
     ink = np.zeros(intensity.shape, np.float32)
@@ -591,17 +611,16 @@ def hatch_ink(
     for start in range(0, intensity.shape[0], block):
         rows = slice(start, min(start + block, intensity.shape[0]))
         _hatch_rows(ink, rows, intensity, drawable, spacing=spacing, angle=angle, white_threshold=white_threshold,
-                    cross_level_1=cross_level_1, cross_level_2=cross_level_2, surface=surface, facing=facing,
-                    origin=origin)
+                    cross_level_1=cross_level_1, cross_level_2=cross_level_2, surface=surface, origin=origin)
     return ink
 
 
-BLOCK_PIXELS = 65536
-"""Pixels per block of rows in :func:`hatch_ink` (its temporaries, 256 kB each, stay in a 2 MB cache)."""
+BLOCK_PIXELS = 32768
+"""Pixels per block of rows in :func:`hatch_ink` (its dozen temporaries, 128 kB each at most, stay in a 2 MB cache)."""
 
 
 def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_threshold, cross_level_1, cross_level_2,
-                surface, facing, origin) -> None:
+                surface, origin) -> None:
     """:func:`hatch_ink` of the ``rows`` (a slice), written into those rows of ``ink`` (zeros)."""
     ink = ink[rows]
     intensity = intensity[rows]
@@ -638,50 +657,16 @@ def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_thresho
             paper[second] = paper_2
         ink[inked] = np.subtract(np.float32(1), paper, out=paper)
         return
-    normals = surface_directions(angle)
-    base = surface.at(inked, rows)
-    paper = np.subtract(np.float32(1), _anchored_ink(surface, normals[0][0], c1, spacing, base))
+    frame = surface.at(inked, rows)
+    paper = np.subtract(np.float32(1), _anchored_ink(frame, angles[0], c1, spacing))
     if second is not None:
-        base_2 = _sliced(base, second)
-        # the pixels (of set 2) whose facing is below FACING_RANGE's top take some grazing strokes
-        grazing = None
-        if facing is not None:
-            low, high = FACING_RANGE
-            facing_2 = facing[rows][inked][second]
-            grazing = facing_2 < np.float32(high)
-            if grazing.any():
-                weight = np.subtract(np.float32(high), facing_2[grazing])  # per grazing pixel
-                weight *= np.float32(1 / (high - low))
-                np.clip(weight, np.float32(0), np.float32(1), out=weight)
-            else:
-                grazing = None
+        frame_2 = tuple(x[second] for x in frame)
         paper_2 = paper[second]
-        share = c2
-        if grazing is not None:  # the facing strokes' share (1 - weight) x c2
-            share = c2.copy()
-            share[grazing] = c2[grazing] * (np.float32(1) - weight)
-        paper_2 *= np.subtract(np.float32(1), _anchored_ink(surface, normals[1][0], share, spacing, base_2))
-        if grazing is not None:  # the grazing strokes take the rest, and direction 3's share there
-            share = c2[grazing] * weight
-            if third is not None:
-                inside = third[grazing]
-                if inside.any():
-                    extra = c3[grazing[third]] * weight[inside]
-                    share[inside] = np.float32(1) - (np.float32(1) - share[inside]) * (np.float32(1) - extra)
-            ink_g = _anchored_ink(surface, normals[1][1], share, spacing, _sliced(base_2, grazing))
-            paper_g = paper_2[grazing]
-            paper_g *= np.subtract(np.float32(1), ink_g, out=ink_g)
-            paper_2[grazing] = paper_g
+        paper_2 *= np.subtract(np.float32(1), _anchored_ink(frame_2, angles[1], c2, spacing))
         if third is not None:
-            share = c3
-            if grazing is not None:
-                grazing_3 = grazing[third]
-                if grazing_3.any():
-                    share = c3.copy()
-                    share[grazing_3] = c3[grazing_3] * (np.float32(1) - weight[third[grazing]])
+            frame_3 = tuple(x[third] for x in frame_2)
             paper_3 = paper_2[third]
-            paper_3 *= np.subtract(np.float32(1), _anchored_ink(surface, normals[2][0], share, spacing,
-                                                                  _sliced(base_2, third)))
+            paper_3 *= np.subtract(np.float32(1), _anchored_ink(frame_3, angles[2], c3, spacing))
             paper_2[third] = paper_3
         paper[second] = paper_2
     ink[inked] = np.subtract(np.float32(1), paper, out=paper)
@@ -709,21 +694,14 @@ def tone(shading, *, albedo_tone: bool = True) -> np.ndarray:
     return srgb_encode(level)
 
 
-def surface_frame(passes) -> tuple[SurfaceFrame, np.ndarray] | None:
-    """The anchored-strokes frame and the surfaces' facing (|n . view axis|), or None without a camera."""
+def surface_frame(passes) -> SurfaceFrame | None:
+    """The anchored strokes' frame of the passes (:class:`SurfaceFrame`), or None without a camera."""
     frame_shape, frame_ndc = passes.frame
     if passes.world_to_camera is None or frame_ndc is None:
         return None
-    if passes.normal_space == "camera":
-        facing = np.abs(passes.normal[..., 2])
-    else:  # |n . view axis| with world normals: the view axis is the camera's z column
-        axis = passes.world_to_camera[:3, 2].astype(np.float64)
-        axis /= max(np.linalg.norm(axis), 1e-30)
-        facing = np.matmul(passes.normal, axis.astype(np.float32))  # contiguous, unlike per channel
-        np.abs(facing, out=facing)
-    frame = SurfaceFrame(passes.depth, passes.world_to_camera, frame_ndc,
-                         origin=passes.origin, frame_shape=frame_shape, foreground=passes.foreground)
-    return frame, facing
+    return SurfaceFrame(passes.depth, passes.world_to_camera, frame_ndc, normal=passes.normal,
+                        normal_space=passes.normal_space, origin=passes.origin, frame_shape=frame_shape,
+                        foreground=passes.foreground)
 
 
 def draw(work, params: HatchParams, out: np.ndarray) -> None:
@@ -743,8 +721,7 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
         white_threshold=params.white_threshold,
         cross_level_1=params.cross_level_1,
         cross_level_2=params.cross_level_2,
-        surface=None if anchored is None else anchored[0],
-        facing=None if anchored is None else anchored[1],
+        surface=anchored,
         origin=getattr(passes, "origin", (0, 0)),
     )
     if strokes.shape[0] == height:
