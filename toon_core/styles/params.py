@@ -88,8 +88,8 @@ class StyleParams:
     )
     antialias: bool = _param(
         True,
-        "Anti-aliased lines and silhouettes: fractional coverage instead of whole pixels "
-        "(off: the original's one-pixel lines).",
+        "Anti-aliased lines, silhouettes and toon band edges: fractional coverage instead of "
+        "whole pixels (off: the original's one-pixel lines and hard band steps).",
     )
     inner_hysteresis: float = _param(
         0.6,

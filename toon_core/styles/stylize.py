@@ -160,7 +160,8 @@ def shared_rows(params: StyleParams) -> int:
 
     (Inner lines with hysteresis depend on whole lines: stylize_many computes
     them on the whole picture and hands each strip its rows.)"""
-    return params.light_smoothing + getattr(params, "band_cleanup", 0) + line_rows(params)
+    band_rows = getattr(params, "band_cleanup", -1) + 1  # toon's bands: the votes, then their edges' gradients
+    return params.light_smoothing + band_rows + line_rows(params)
 
 
 def _has_coverage(alpha: np.ndarray | None) -> bool:

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from .band_cleanup import majority_bands
+from .band_edges import soft_band_levels
+from .smoothing import identity_of
 from ..colour import encode_in_place, luminance, planar, srgb_decode, srgb_encode
 
 
@@ -19,6 +21,16 @@ def band_index(intensity: np.ndarray, layers: int) -> np.ndarray:
     """(H, W) display intensity in [0, 1] -> (H, W) int band in [0, layers - 1]."""
     bands = (np.fmax(intensity, np.float32(0)) * np.float32(layers)).astype(np.intp)  # floor, as >= 0
     return np.minimum(bands, layers - 1, out=bands)
+
+
+def band_starts(layers: int) -> np.ndarray:
+    """(N - 1,) linear levels where bands 1 .. N - 1 start: decode(k / N)."""
+    return srgb_decode(np.arange(1, layers, dtype=np.float32) / np.float32(layers))
+
+
+def band_levels(layers: int) -> np.ndarray:
+    """(N,) linear level band k is drawn at: decode((k + 1) / N)."""
+    return srgb_decode((np.arange(layers, dtype=np.float32) + 1) / np.float32(layers))
 
 
 def band_index_of_luminance(luminance_linear: np.ndarray, layers: int) -> np.ndarray:
@@ -30,7 +42,7 @@ def band_index_of_luminance(luminance_linear: np.ndarray, layers: int) -> np.nda
     """
     if layers > 16:
         return band_index(srgb_encode(luminance_linear), layers)
-    edges = srgb_decode(np.arange(1, layers, dtype=np.float32) / np.float32(layers))
+    edges = band_starts(layers)
     bands = np.zeros(luminance_linear.shape, np.uint8)  # small ints add fast
     for edge in edges:
         bands += luminance_linear >= edge
@@ -49,6 +61,7 @@ def band_colour(
     layers: int,
     scale: str,
     base_luminance: np.ndarray | None = None,
+    level: np.ndarray | None = None,
     out: np.ndarray | None = None,
 ) -> np.ndarray:
     """(H, W, 3) display-referred colour of each pixel's band: ``base`` scaled, never clipped.
@@ -63,6 +76,8 @@ def band_colour(
         its luminance is decode((k + 1)/N), i.e. the band is drawn at display
         intensity (k + 1)/N.
     base_luminance : (H, W) linear luminance of ``base``, if known (``intensity`` only).
+    level : (H, W) linear level each pixel is drawn at, instead of its band's
+        (``light`` only; e.g. blended across anti-aliased band edges).
     out : (H, W, 3) array to write into (a view of a larger picture is fine).
 
     Either way, where a channel would pass 1 the colour is scaled down until the
@@ -71,8 +86,10 @@ def band_colour(
     """
     if out is None:
         out = planar(bands.shape)
-    levels = srgb_decode((np.arange(layers, dtype=np.float32) + 1) / np.float32(layers))
-    factor = np.take(levels, bands)  # the linear level each pixel's band stands for
+    if level is not None and scale == "light":
+        factor = level.copy()
+    else:
+        factor = np.take(band_levels(layers), bands)  # the linear level each pixel's band stands for
     if scale == "intensity":
         lum = luminance(base) if base_luminance is None else base_luminance
         factor = np.where(lum > 0, factor, np.float32(0))
@@ -109,6 +126,7 @@ def toon_colour(
     band_source: str = "light",
     colour_mode: str = "value",
     cleanup: int = 0,
+    antialias: bool = False,
     rows: slice | None = None,
     out: np.ndarray | None = None,
 ) -> np.ndarray:
@@ -121,16 +139,28 @@ def toon_colour(
     shading bands the surface colour's own intensity either way.
     colour_mode ``channels`` quantises R, G and B of the lit colour separately.
     cleanup : passes of the band majority vote (see :func:`toon_bands`).
-    rows : only these rows (h of them; default all), the bands cleaned with the
-        rows around them.
+    antialias : band edges of the light drawn with fractional coverage
+        (:mod:`toon_core.styles.band_edges`); bands that carry texture stay hard.
+    rows : only these rows (h of them; default all), the bands cleaned and
+        anti-aliased with the rows around them.
     """
     height = shading.passes.shape[0]
     rows = slice(0, height) if rows is None else slice(*rows.indices(height)[:2])
     if colour_mode == "channels":
         return channel_colour(shading.rows(rows).lit_colour, layers=layers, out=out)
-    around = slice(max(rows.start - cleanup, 0), min(rows.stop + cleanup, height))  # what the votes read
-    bands = toon_bands(shading.rows(around), layers=layers, band_source=band_source, cleanup=cleanup)
-    bands = bands[rows.start - around.start:rows.stop - around.start]
+    soft = antialias and shading.mode != "flat" and band_source == "light" and layers > 1
+    reach = cleanup + (1 if soft else 0)  # rows the votes and the gradients read
+    around = slice(max(rows.start - reach, 0), min(rows.stop + reach, height))
+    lit_around = shading.rows(around)
+    bands = toon_bands(lit_around, layers=layers, band_source=band_source, cleanup=cleanup)
+    ours = slice(rows.start - around.start, rows.stop - around.start)
+    level = None
+    if soft:
+        passes = lit_around.passes
+        level = soft_band_levels(lit_around.light_level, bands, band_starts(layers), band_levels(layers),
+                                 drawable=passes.foreground,
+                                 identity=identity_of(passes.object_id, passes.object_index))[ours]
+    bands = bands[ours]
     shading = shading.rows(rows)
     if shading.mode == "flat":
         return band_colour(shading.surface, bands, layers=layers, scale="intensity",
@@ -142,7 +172,7 @@ def toon_colour(
         base = np.where(dark[..., None], shading.surface, lit) if dark.any() else lit
         base_luminance = np.where(dark, shading.surface_luminance, shading.lit_colour_luminance)
         return band_colour(base, bands, layers=layers, scale="intensity", base_luminance=base_luminance, out=out)
-    return band_colour(shading.surface, bands, layers=layers, scale="light", out=out)
+    return band_colour(shading.surface, bands, layers=layers, scale="light", level=level, out=out)
 
 
 def toon_bands(shading, *, layers: int, band_source: str = "light", cleanup: int = 0) -> np.ndarray:
@@ -184,7 +214,8 @@ def paint(work, params: ToonParams, out: np.ndarray, *, rows: slice | None = Non
     rows = slice(0, work.passes.shape[0]) if rows is None else rows
     painted = out[rows]
     toon_colour(work.shading(params), layers=params.layers, band_source=params.band_source,
-                colour_mode=params.colour_mode, cleanup=params.band_cleanup, rows=rows, out=painted)
+                colour_mode=params.colour_mode, cleanup=params.band_cleanup, antialias=params.antialias,
+                rows=rows, out=painted)
     compose.lines_over_colour(painted, fill=work.fill(params)[rows], outer=work.outer(params)[rows],
                               inner=work.inner(params)[rows], inner_darkness=params.inner_line_darkness,
                               debug=params.debug)
@@ -209,4 +240,4 @@ def draw(work, params: ToonParams, out: np.ndarray) -> None:
 
 # The toon combines the shading and the lines pixel by pixel (and colours partly covered background
 # pixels from a neighbour): its strips need only the shading's rows; the lines have a window of their own.
-register_style(ToonParams, draw=draw, halo=lambda params: params.light_smoothing + params.band_cleanup + 6)
+register_style(ToonParams, draw=draw, halo=lambda params: params.light_smoothing + params.band_cleanup + 7)
