@@ -2,8 +2,12 @@
 
 Prints, for each style and for read_passes on a 1080p EXR: the median of
 --runs runs in milliseconds, megapixels per second, and the ratio to
-np.copyto of the input bytes measured in the same run (the floor any
-full-image pass must pay).  The requirement is every style within 10x that copy.
+np.copyto of the input bytes (the floor any full-image pass must pay).  The
+requirement is every style within 10x that copy.
+
+Each run times the copy right before the style, and the ratio printed is the
+median of those paired ratios: on a shared machine the load changes both alike,
+so the ratio holds steady while the milliseconds swing.
 
     .venv/bin/python scripts/bench_core.py [--runs 7] [--width 1920 --height 1080]
 """
@@ -40,6 +44,22 @@ def median_ms(function, runs: int) -> float:
     return statistics.median(times) * 1000
 
 
+def paired(function, reference, runs: int) -> tuple[float, float]:
+    """(median ms of ``function``, median of its time over ``reference``'s, each run timing both)."""
+    function()
+    reference()
+    times, ratios = [], []
+    for _ in range(runs):
+        start = time.perf_counter()
+        reference()
+        middle = time.perf_counter()
+        function()
+        end = time.perf_counter()
+        times.append(end - middle)
+        ratios.append((end - middle) / (middle - start))
+    return statistics.median(times) * 1000, statistics.median(ratios)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=15)
@@ -65,26 +85,27 @@ def main() -> int:
     print(f"np.copyto of the input bytes: {copy_ms:.1f} ms")
     print(f"{'what':30s}{'ms':>9s}{'MP/s':>9s}{'x copy':>9s}")
 
+    def bench(function):
+        return paired(function, copy_inputs, args.runs)
+
     rows = []
     for name in toon_core.PRESETS:
-        fresh = lambda name=name: toon_core.stylize(_fresh(passes), name)  # noqa: E731
-        rows.append((f"stylize {name}", median_ms(fresh, args.runs)))
+        rows.append((f"stylize {name}", *bench(lambda name=name: toon_core.stylize(_fresh(passes), name))))
     for name in ("toon", "debug"):
-        rows.append((f"  {name}, light_smoothing=0", median_ms(
-            lambda name=name: toon_core.stylize(_fresh(passes), name, light_smoothing=0), args.runs)))
-    rows.append(("  toon, band_source=lit_colour", median_ms(
-        lambda: toon_core.stylize(_fresh(passes), "toon", band_source="lit_colour"), args.runs)))
-    rows.append(("stylize_many (all four)", median_ms(
-        lambda: toon_core.stylize_many(_fresh(passes), {n: n for n in toon_core.PRESETS}), args.runs)))
+        rows.append((f"  {name}, light_smoothing=0", *bench(
+            lambda name=name: toon_core.stylize(_fresh(passes), name, light_smoothing=0))))
+    rows.append(("  toon, band_source=lit_colour", *bench(
+        lambda: toon_core.stylize(_fresh(passes), "toon", band_source="lit_colour"))))
+    rows.append((f"stylize_many (all {len(toon_core.PRESETS)})", *bench(
+        lambda: toon_core.stylize_many(_fresh(passes), {n: n for n in toon_core.PRESETS}))))
     with tempfile.TemporaryDirectory() as folder:
         path = toon_core.write_passes(Path(folder) / "frame.exr", passes)
-        rows.append(("read_passes (1080p EXR)", median_ms(lambda: toon_core.read_passes(path), args.runs)))
+        rows.append(("read_passes (1080p EXR)", *bench(lambda: toon_core.read_passes(path))))
         rgba = toon_core.stylize(passes, "toon")
-        rows.append(("write_image (PNG)", median_ms(lambda: toon_core.write_image(Path(folder) / "t.png", rgba), args.runs)))
+        rows.append(("write_image (PNG)", *bench(lambda: toon_core.write_image(Path(folder) / "t.png", rgba))))
 
     failed = False
-    for name, ms in rows:
-        ratio = ms / copy_ms
+    for name, ms, ratio in rows:
         mark = ""
         if name.startswith(("stylize ", "  ")) and ratio > LIMIT:
             mark, failed = f"  over the {LIMIT:g}x limit", True
