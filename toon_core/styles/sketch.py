@@ -28,18 +28,24 @@ def colour_change_pairs(rgb: np.ndarray, *, threshold: float = 0.15) -> dict:
     Each change is inked once, on the darker pixel of the pair, so lines are one
     pixel wide.
     """
-    brightness = rgb.sum(axis=-1)
+    planes = [rgb[..., c] for c in range(3)]  # contiguous when rgb is planar
+    brightness = planes[0] + planes[1]  # (not rgb.sum(axis=-1): a reduction 3 long per pixel is slow)
+    brightness += planes[2]
+    limit = np.float32(threshold) ** 2
     pairs = {}
     for axis in nb.AXES:
-        a, b = nb.first(rgb, axis), nb.second(rgb, axis)
-        distance_squared = np.zeros(a.shape[:2], np.float32)
-        for channel in range(3):
-            delta = b[..., channel] - a[..., channel]
+        distance_squared = None
+        for plane in planes:
+            delta = nb.second(plane, axis) - nb.first(plane, axis)
             delta *= delta
-            distance_squared += delta
-        change = distance_squared > np.float32(threshold) ** 2
+            if distance_squared is None:
+                distance_squared = delta
+            else:
+                distance_squared += delta
+        change = distance_squared > limit
         first_darker = nb.first(brightness, axis) <= nb.second(brightness, axis)
-        pairs[axis] = (change & first_darker, change & ~first_darker)
+        first_marked = change & first_darker
+        pairs[axis] = (first_marked, np.logical_xor(change, first_marked, out=change))
     return pairs
 
 
