@@ -54,6 +54,7 @@ All arrays (h, w) float32 unless stated; inputs are never modified.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -180,24 +181,33 @@ def direction_angles(angle: float) -> tuple[float, float, float]:
     return (angle, angle + 90.0, angle + 45.0)
 
 
+ROUNDING = np.float32(1.5 * 2 ** 23)
+"""Added to a float32 below 2^22 in size, rounds it to a whole number (round half to even, as np.rint)."""
+
+
 def _strokes(phase: np.ndarray, period, coverage: np.ndarray, thinning: np.ndarray | None = None) -> np.ndarray:
     """Ink of strokes at the whole values of ``phase`` (1-D float32, overwritten); see :func:`stroke_ink`.
 
     ``thinning`` = 1 - odd_weight.  Each pixel sees only its nearest stroke (coverages
     stay below half a period): its distance is |phase - rint(phase)| periods, and its
     width ``(1 - q) w`` for an odd stroke, ``(1 + q) w`` for an even one (``w`` =
-    coverage x period): the parity of rint(phase), as an int32, sets the sign bit of q.
+    coverage x period): the parity of rint(phase) sets the sign bit of q.
     The pixel (a unit box) overlaps the stroke by ``clip(width/2 + 1/2 - distance, 0, min(width, 1))``.
     """
-    nearest = np.rint(phase)
+    if thinning is None:
+        nearest = np.rint(phase)
+    else:
+        # adding 1.5 x 2^23 rounds |phase| < 2^22 to a whole number held in the low mantissa
+        # bits (beyond, float32 phases have no precision left anyway): its bit 0, the parity,
+        # shifted to the sign bit
+        shifted = np.add(phase, ROUNDING)
+        parity = np.left_shift(shifted.view(np.int32), np.int32(31))
+        nearest = np.subtract(shifted, ROUNDING, out=shifted)
     phase -= nearest
     np.abs(phase, out=phase)
     distance = np.multiply(phase, period, out=phase)
     width = np.multiply(coverage, period)
     if thinning is not None:
-        with np.errstate(invalid="ignore"):  # phases beyond int32 have no precision left anyway
-            parity = nearest.astype(np.int32)
-        np.left_shift(parity, np.int32(31), out=parity)  # bit 0 (odd) becomes the sign bit
         signed = np.bitwise_xor(thinning.view(np.int32), parity, out=parity).view(np.float32)
         signed += np.float32(1)
         width *= signed
@@ -261,20 +271,19 @@ def _one_sided_steps(z: np.ndarray, out_cols: np.ndarray, out_rows: np.ndarray) 
             out[...] = 0
             continue
         step = np.diff(z, axis=axis)
+        size = np.abs(step)
         if axis == 1:
             first, last, inner = out[:, :1], out[:, -1:], out[:, 1:-1]
             head, tail, forward, backward = step[:, :1], step[:, -1:], step[:, 1:], step[:, :-1]
+            smaller = np.less(size[:, 1:], size[:, :-1])
         else:
             first, last, inner = out[:1], out[-1:], out[1:-1]
             head, tail, forward, backward = step[:1], step[-1:], step[1:], step[:-1]
+            smaller = np.less(size[1:], size[:-1])
         first[...] = head
         last[...] = tail
-        if inner.size:
-            # the step of the smaller size: backward + (|forward| < |backward|) x (forward - backward)
-            smaller = np.less(np.abs(forward), np.abs(backward))
-            np.subtract(forward, backward, out=inner)
-            inner *= smaller
-            inner += backward
+        np.copyto(inner, backward)
+        np.copyto(inner, forward, where=smaller)  # (faster here than a select or a product by the mask)
 
 
 FRAME_AXES = ((1, 2), (0, 2), (0, 1))
@@ -363,7 +372,7 @@ class SurfaceFrame:
         return z[inner], z_cols[inner], z_rows[inner]
 
     def _classes(self, rows: slice):
-        """(along_x, along_z, flip_u, flip_v) per pixel of the ``rows``, bool.
+        """Per pixel of the ``rows``, a uint8 of four bits (:func:`_unpack`): along_x, along_z, flip_u, flip_v.
 
         along_x, along_z : the normal is mostly along world X (u is Y), along Z (v is Y);
         flip_u, flip_v : u, v point the other way (the frame's signs, see :data:`FRAME_AXES`).
@@ -382,7 +391,12 @@ class SurfaceFrame:
         flip_u &= ~along_z
         flip_v = np.less(planes[2], 0)
         flip_v &= along_z
-        return along_x, along_z, flip_u, flip_v
+        # one byte per pixel (compressed once): bit 0 along_x, 1 along_z, 2 flip_u, 3 flip_v
+        code = along_x.view(np.uint8).copy()
+        code |= np.left_shift(along_z.view(np.uint8), 1)
+        code |= np.left_shift(flip_u.view(np.uint8), 2)
+        code |= np.left_shift(flip_v.view(np.uint8), 3)
+        return code
 
     def _grid(self, table, j, rows, shape):
         """The world component j of a (per-column, per-row) table over the ``rows``: a scalar or (rows, w)."""
@@ -403,12 +417,12 @@ class SurfaceFrame:
         ``sqrt(s^2 a - 2 s c b + c^2 d)``.
         """
         z, z_cols, z_rows = (x[chosen] for x in self.depth_steps(rows))
-        along_x, along_z, flip_u, flip_v = (x[chosen] for x in self._classes(rows))
+        along_x, along_z, flip_u, flip_v = _unpack(self._classes(rows)[chosen])
         shape = chosen.shape
         r = self.rotation
         if self.separable:
-            slopes = [self._grid(self.slope, j, rows, shape) for j in range(3)]
-            offsets = [self._grid(self.offset, j, rows, shape) for j in range(3)]
+            slopes = [_at(self._grid(self.slope, j, rows, shape), chosen) for j in range(3)]
+            offsets = [_at(self._grid(self.offset, j, rows, shape), chosen) for j in range(3)]
             sax, sbx, say, sby = self.steps
             across = z * sax
             if sbx != 0:
@@ -417,12 +431,12 @@ class SurfaceFrame:
             if sby != 0:
                 down += sby
         else:
-            slopes = [c[rows] for c in self.full[0]]
-            offsets = [c[rows] for c in self.full[1]]
+            slopes = [c[rows][chosen] for c in self.full[0]]
+            offsets = [c[rows][chosen] for c in self.full[1]]
         frame = []
         for pick, first, second in ((along_x, 1, 0), (along_z, 1, 2)):  # u: Y where along X, else X; v: Y where along Z, else Z
-            slope = _choose(pick, *(_at(slopes[k], chosen) for k in (first, second)))
-            offset = _choose(pick, *(_at(offsets[k], chosen) for k in (first, second)))
+            slope = _choose(pick, slopes[first], slopes[second])
+            offset = _choose(pick, offsets[first], offsets[second])
             coordinate = np.multiply(z, slope)
             coordinate += offset
             if self.separable:  # d/dcolumn = z_cols A + (z sax + sbx) R0, d/drow = z_rows A + (z say + sby) R1
@@ -462,6 +476,12 @@ def _signs(flip: np.ndarray) -> np.ndarray:
     signs = np.multiply(flip, np.float32(-2), dtype=np.float32)
     signs += np.float32(1)
     return signs
+
+
+def _unpack(code: np.ndarray) -> list[np.ndarray]:
+    """The four bool arrays packed in the bits of ``code`` (uint8), bit 0 first."""
+    return [np.bitwise_and(np.right_shift(code, np.uint8(bit)) if bit else code, np.uint8(1)).view(bool)
+            for bit in range(4)]
 
 
 def _at(value, chosen):
@@ -524,12 +544,20 @@ def _anchored_ink(frame, angle: float, coverage: np.ndarray, spacing: float) -> 
     phase -= np.multiply(u, np.float32(s))
     # (spacing x the phase's screen gradient)^2 from the metric, then the level of detail
     gradient = np.multiply(a, np.float32(spacing * spacing * s * s))
-    gradient += np.multiply(b, np.float32(-2 * spacing * spacing * s * c))
-    gradient += np.multiply(d, np.float32(spacing * spacing * c * c))
+    term = np.multiply(b, np.float32(-2 * spacing * spacing * s * c))
+    gradient += term
+    gradient += np.multiply(d, np.float32(spacing * spacing * c * c), out=term)
     np.maximum(gradient, np.float32(0), out=gradient)  # rounding never makes it negative
     scale, period, thinning = level_of_detail(np.sqrt(gradient, out=gradient), spacing)
     phase *= scale
     return _strokes(phase, period, coverage, thinning)
+
+
+@functools.lru_cache(maxsize=64)
+def _cross_darkness(white_threshold: float, cross_level_1: float, cross_level_2: float) -> tuple[float, float]:
+    """The darkness at the two cross levels (the second at least the first's)."""
+    d1 = float(tone_darkness(np.float32(cross_level_1), white_threshold=white_threshold))
+    return d1, max(float(tone_darkness(np.float32(cross_level_2), white_threshold=white_threshold)), d1)
 
 
 def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: float, *,
@@ -542,8 +570,7 @@ def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: 
     are None when no pixel is that dark.  The arithmetic of
     :func:`sorted_direction_coverages`, so the same numbers.
     """
-    d1 = float(tone_darkness(np.float32(cross_level_1), white_threshold=white_threshold))
-    d2 = max(float(tone_darkness(np.float32(cross_level_2), white_threshold=white_threshold)), d1)
+    d1, d2 = _cross_darkness(white_threshold, cross_level_1, cross_level_2)
     a, b1 = (np.float32(v) for v in FIRST_SLOPES)
     one = np.float32(1)
     first = darkness.copy()
@@ -615,8 +642,8 @@ def hatch_ink(
     return ink
 
 
-BLOCK_PIXELS = 32768
-"""Pixels per block of rows in :func:`hatch_ink` (its dozen temporaries, 128 kB each at most, stay in a 2 MB cache)."""
+BLOCK_PIXELS = 65536
+"""Pixels per block of rows in :func:`hatch_ink` (its temporaries, at most 256 kB each, mostly stay in a 2 MB cache)."""
 
 
 def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_threshold, cross_level_1, cross_level_2,
