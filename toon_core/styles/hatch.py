@@ -371,14 +371,14 @@ class SurfaceFrame:
         inner = slice(start - low, stop - low)
         return z[inner], z_cols[inner], z_rows[inner]
 
-    def _classes(self, rows: slice):
-        """Per pixel of the ``rows``, a uint8 of four bits (:func:`_unpack`): along_x, along_z, flip_u, flip_v.
+    def _classes(self, chosen: np.ndarray, rows: slice):
+        """(along_x, along_z, flip_u, flip_v) at the ``chosen`` pixels of the ``rows``, 1-D bool.
 
         along_x, along_z : the normal is mostly along world X (u is Y), along Z (v is Y);
         flip_u, flip_v : u, v point the other way (the frame's signs, see :data:`FRAME_AXES`).
         """
         n = self.normal[rows]
-        planes = [n[..., j] for j in range(3)]
+        planes = [n[..., j][chosen] for j in range(3)]
         if self.normal_to_world is not None:  # camera-space normals: into the world
             r = self.normal_to_world
             planes = [planes[0] * r[0, j] + planes[1] * r[1, j] + planes[2] * r[2, j] for j in range(3)]
@@ -391,12 +391,7 @@ class SurfaceFrame:
         flip_u &= ~along_z
         flip_v = np.less(planes[2], 0)
         flip_v &= along_z
-        # one byte per pixel (compressed once): bit 0 along_x, 1 along_z, 2 flip_u, 3 flip_v
-        code = along_x.view(np.uint8).copy()
-        code |= np.left_shift(along_z.view(np.uint8), 1)
-        code |= np.left_shift(flip_u.view(np.uint8), 2)
-        code |= np.left_shift(flip_v.view(np.uint8), 3)
-        return code
+        return along_x, along_z, flip_u, flip_v
 
     def _grid(self, table, j, rows, shape):
         """The world component j of a (per-column, per-row) table over the ``rows``: a scalar or (rows, w)."""
@@ -417,7 +412,7 @@ class SurfaceFrame:
         ``sqrt(s^2 a - 2 s c b + c^2 d)``.
         """
         z, z_cols, z_rows = (x[chosen] for x in self.depth_steps(rows))
-        along_x, along_z, flip_u, flip_v = _unpack(self._classes(rows)[chosen])
+        along_x, along_z, flip_u, flip_v = self._classes(chosen, rows)
         shape = chosen.shape
         r = self.rotation
         if self.separable:
@@ -476,12 +471,6 @@ def _signs(flip: np.ndarray) -> np.ndarray:
     signs = np.multiply(flip, np.float32(-2), dtype=np.float32)
     signs += np.float32(1)
     return signs
-
-
-def _unpack(code: np.ndarray) -> list[np.ndarray]:
-    """The four bool arrays packed in the bits of ``code`` (uint8), bit 0 first."""
-    return [np.bitwise_and(np.right_shift(code, np.uint8(bit)) if bit else code, np.uint8(1)).view(bool)
-            for bit in range(4)]
 
 
 def _at(value, chosen):
