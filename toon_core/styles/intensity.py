@@ -69,7 +69,7 @@ class Shading:
     lit_colour_luminance : (H, W) its linear luminance.
     """
 
-    def __init__(self, passes: Passes, mode: str, light_smoothing: int = 0):
+    def __init__(self, passes: Passes, mode: str, light_smoothing: int = 0, *, block_rows: int | None = None):
         if mode not in ("scene", "headlight", "flat"):
             raise ValueError(f"unresolved shading mode {mode!r}")
         self.passes = passes
@@ -79,6 +79,7 @@ class Shading:
         # most frames (or strips of them) emit nothing: then skip the emission's arithmetic
         self.emission = emission if emission is not None and np.any(emission > 0) else None
         self._whole: tuple[Shading, slice] | None = None  # set by rows(): (the shading of all rows, ours)
+        self.block_rows = block_rows  # the light is smoothed in blocks of this many rows (None: at once)
 
     def rows(self, rows: slice) -> "Shading":
         """The same shading over ``rows`` only, its light smoothed over all of this shading's rows.
@@ -93,6 +94,7 @@ class Shading:
         part.mode, part.light_smoothing = self.mode, self.light_smoothing
         part.emission = None if self.emission is None else self.emission[rows]
         part._whole = (self, rows)
+        part.block_rows = self.block_rows
         return part
 
     @cached_property
@@ -173,10 +175,11 @@ class Shading:
             return light
         return smooth_light(light, self.light_smoothing, foreground=passes.foreground,
                             depth=passes.depth, normal=passes.normal,
-                            identity=identity_of(passes.object_id, passes.object_index))
+                            identity=identity_of(passes.object_id, passes.object_index),
+                            block_rows=self.block_rows)
 
 
-def shade(passes: Passes, shading: str, *, light_smoothing: int = 0) -> Shading:
+def shade(passes: Passes, shading: str, *, light_smoothing: int = 0, block_rows: int | None = None) -> Shading:
     """Light the passes with ``shading`` (scene, headlight or flat; not auto).
 
     scene: the diffuse light passes, smoothed over ``light_smoothing`` pixels
@@ -184,7 +187,7 @@ def shade(passes: Passes, shading: str, *, light_smoothing: int = 0) -> Shading:
     headlight: max(0, n . v), with n in camera space and v the view axis, as the
     original shaders did.  flat: full light everywhere.
     """
-    return Shading(passes, shading, light_smoothing)
+    return Shading(passes, shading, light_smoothing, block_rows=block_rows)
 
 
 def warn_if_uncoloured(passes: Passes) -> bool:

@@ -218,6 +218,7 @@ def smooth_light(
     normal: np.ndarray,
     identity: np.ndarray | None = None,
     shadow_ratio: float | None = None,
+    block_rows: int | None = None,
 ) -> np.ndarray:
     """The light averaged over a (2r + 1)^2 box of connected pixels (rows, then columns).
 
@@ -229,11 +230,26 @@ def smooth_light(
     foreground, depth, normal, identity : the guides (see :func:`connected_neighbours`).
     shadow_ratio : also stop where the light itself jumps by this factor (a sharp shadow
         edge); None (the default) stops at geometry and objects only.
+    block_rows : work through blocks of this many rows (each read with the rows its
+        boxes and tests reach), so that temporaries stay in cache; the result is the
+        same.  None: all rows at once.
 
     Returns float32 of the shape of ``light``; background pixels are 0.
     """
     if radius <= 0:
         return light
+    reach = radius + _MARGIN  # rows a box reaches, and the depth test's steps beyond its links
+    if block_rows is not None and shadow_ratio is None and foreground.shape[0] > block_rows + 2 * reach:
+        height = foreground.shape[0]
+        out = np.empty(light.shape, np.float32)
+        for low in range(0, height, block_rows):
+            high = min(low + block_rows, height)
+            top, bottom = max(low - reach, 0), min(high + reach, height)
+            window = slice(top, bottom)
+            smoothed = smooth_light(light[window], radius, foreground=foreground[window], depth=depth[window],
+                                    normal=normal[window], identity=None if identity is None else identity[window])
+            out[low:high] = smoothed[low - top:high - top]
+        return out
     # only the foreground's bounding box and 2 pixels around it (the depth test reads the step
     # before and after each link): outside it every pixel is background (0, no links)
     height, width = foreground.shape

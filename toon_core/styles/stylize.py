@@ -156,12 +156,13 @@ def line_rows(params: StyleParams) -> int:
 
 
 def shared_rows(params: StyleParams) -> int:
-    """How far (in rows) the shared work looks for a style: light smoothing, band cleanup, lines and their width.
+    """How far (in rows) the shared work looks for a style: band cleanup, lines and their width.
 
-    (Inner lines with hysteresis depend on whole lines: stylize_many computes
-    them on the whole picture and hands each strip its rows.)"""
+    (The light smoothing, and inner lines with hysteresis, which depend on whole
+    lines, are computed once on the whole foreground box: stylize_many hands
+    each strip its rows.)"""
     band_rows = getattr(params, "band_cleanup", -1) + 1  # toon's bands: the votes, then their edges' gradients
-    return params.light_smoothing + band_rows + line_rows(params)
+    return band_rows + line_rows(params)
 
 
 def _has_coverage(alpha: np.ndarray | None) -> bool:
@@ -263,11 +264,18 @@ class SharedWork:
     _get = cached
 
     def shading(self, params: StyleParams) -> Shading:
-        """The frame lit by a style's shading mode (light smoothing applies to scene shading)."""
+        """The frame lit by a style's shading mode (light smoothing applies to scene shading).
+
+        A strip's shading is its rows of the shading of the whole foreground box,
+        whose light is smoothed once per frame, in blocks of rows: every row of a
+        strip is lit exactly, without a halo of its own for the smoothing."""
         mode = resolve_shading(self.passes, params.shading)
         smoothing = params.light_smoothing if mode == "scene" else 0
-        return self._get(("shading", mode, smoothing),
-                         lambda: shade(self.passes, mode, light_smoothing=smoothing))
+        key = ("shading", mode, smoothing)
+        if self.line_work is not self:
+            low, high = self._line_rows
+            return self._get(key, lambda: self.line_work.shading(params).rows(slice(low, high)))
+        return self._get(key, lambda: shade(self.passes, mode, light_smoothing=smoothing, block_rows=STRIP_ROWS))
 
     def antialiased(self, params: StyleParams) -> bool:
         """Whether the style's lines carry fractional coverage (not in the debug view)."""

@@ -238,6 +238,7 @@ def draw(work, params: ToonParams, out: np.ndarray) -> None:
                        inner=work.inner(params)[rows], transparent=params.transparent)
 
 
-# The toon combines the shading and the lines pixel by pixel (and colours partly covered background
-# pixels from a neighbour): its strips need only the shading's rows; the lines have a window of their own.
-register_style(ToonParams, draw=draw, halo=lambda params: params.light_smoothing + params.band_cleanup + 7)
+# The toon combines the shading and the lines pixel by pixel; its strips read rows beyond their own only
+# for the band cleanup's votes, the band edges' gradients and partly covered background pixels, which take
+# a neighbour's colour (the shading and the lines are computed on the whole foreground box).
+register_style(ToonParams, draw=draw, halo=lambda params: params.band_cleanup + 3)
