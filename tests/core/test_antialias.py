@@ -34,8 +34,9 @@ def near_lines(passes, width):
 @pytest.mark.parametrize("style, width, overrides", [
     ("toon", 1, {}),
     ("toon", 2, {}),
+    ("pen", 1, {}),
     ("pen", 2, {}),
-    ("pen", 1, {"layers": 10}),  # hatching resolved at 1x: closer bands alias at any line quality
+    ("pen", 1, {"layers": 10}),
     ("sketch", 1, {"outer_lines": True, "inner_lines": True}),
     ("sketch", 1, {"outer_lines": False, "inner_lines": False}),
 ])

@@ -6,7 +6,7 @@ import pytest
 import toon_core
 from toon_core.styles.pen import pen_ink
 
-from synthetic_passes import ramp_passes
+from synthetic_passes import flat_passes, grey_for_intensity, ramp_passes
 
 WIDTH = 4000
 
@@ -69,3 +69,86 @@ def test_pen_is_black_on_white_with_outlines_and_never_solid(synthetic_still_lif
     assert 0.01 < ink[fg].mean() < 0.5  # drawn with lines, not filled
     no_outlines = toon_core.stylize(synthetic_still_life, "pen", outer_lines=False, antialias=False)
     assert np.all(no_outlines[..., :3] == 0, axis=-1).sum() < ink.sum()
+
+
+# Anti-aliased (the default): the lines where the shading crosses each band edge, between the pixels.
+
+def line_centres_and_ink(ink, levels):
+    """Per band edge inside a ramp row: (where the level crosses it, centroid of the ink around it, ink)."""
+    columns = np.arange(ink.size)
+    rows = []
+    for n in range(int(np.ceil(levels.min())), int(np.floor(levels.max())) + 1):
+        x = np.interp(n, levels[::-1], columns[::-1])  # the levels fall from left to right
+        if 5 < x < ink.size - 6:
+            near = slice(int(x) - 4, int(x) + 5)
+            rows.append((x, (ink[near] * columns[near]).sum() / ink[near].sum(), ink[near].sum()))
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("width", [1, 2])
+def test_antialiased_lines_lie_where_the_shading_crosses_each_band_edge(width):
+    low, high, size = 0.2, 0.79, 400  # linear curve: level = 50 (1 - I), a band every 13.6 px
+    ramp = ramp_passes(size, low=low, high=high)
+    levels = 50 * (1 - np.linspace(low, high, size))
+    options = dict(shading="flat", outer_lines=False, curve="linear", line_width=width)
+    smooth = line_centres_and_ink(1 - toon_core.stylize(ramp, "pen", **options)[2, :, 0], levels)
+    assert len(smooth) == 29
+    np.testing.assert_allclose(smooth[:, 1], smooth[:, 0], atol=0.02)  # centred on the crossing
+    np.testing.assert_allclose(smooth[:, 2], width, rtol=0.01)  # width pixels of ink across it
+    whole = line_centres_and_ink(1 - toon_core.stylize(ramp, "pen", antialias=False, **options)[2, :, 0], levels)
+    assert np.abs(whole[:, 1] - whole[:, 0]).max() > 0.5  # the original's: on a whole pixel, off by up to one
+
+
+def test_antialiased_lines_closer_than_two_pixels_keep_one_line_width_of_ink_each():
+    # 200 layers over a linear ramp: a band edge every 2.01 px; 126 of them in the middle 253 columns
+    low, high, size = 0.05, 0.75, 283
+    levels = 200 * (1 - np.linspace(low, high, size))
+    rgba = toon_core.stylize(ramp_passes(size, low=low, high=high), "pen", shading="flat", outer_lines=False,
+                             curve="linear", layers=200)
+    ink = 1 - rgba[1:3, 15:-15, 0]
+    edges = np.floor(levels[14]) - np.floor(levels[-16])
+    np.testing.assert_allclose(ink.sum(axis=1), edges, atol=1)
+    assert ink.max() > 0.9 and ink.min() < 0.1  # lines with paper between, not a flat grey
+
+
+def test_antialiased_lines_stay_off_the_white_border():
+    # square curve, 50 layers: I = 0.8 is level 2 exactly, the border of the blank area; the
+    # original draws no line there (the lighter side of that band edge is blank): the first is level 3
+    low, high, size = 0.7, 0.9, 400
+    intensity = np.linspace(low, high, size)
+    rgba = toon_core.stylize(ramp_passes(size, low=low, high=high), "pen", shading="flat", outer_lines=False)
+    ink = 1 - rgba[2, :, 0]
+    first = 1 - np.sqrt(3 / 50)  # level 3, I = 0.755
+    assert np.all(ink[intensity > first + 0.005] == 0)
+    assert ink[np.abs(intensity - first) < 0.005].sum() == pytest.approx(1, rel=0.01)
+
+
+@pytest.mark.parametrize("left, right, inked", [
+    (0.315, 0.545, True),  # bands 23 (odd) and 10 (even): the original inks the even side's pixel
+    (0.30, 0.59, False),  # bands 24 and 8, both even: the original draws nothing
+])
+def test_a_step_of_the_shading_is_inked_as_the_original_marks_it(left, right, inked):
+    size = 60
+    intensity = np.where(np.arange(size) < size // 2, left, right).astype(np.float32)[None].repeat(9, axis=0)
+    passes = flat_passes(np.full((9, size), 5.0), albedo=grey_for_intensity(intensity))
+    whole = toon_core.stylize(passes, "pen", shading="flat", outer_lines=False, antialias=False)[..., 0]
+    ink = 1 - toon_core.stylize(passes, "pen", shading="flat", outer_lines=False)[..., 0]
+    assert (whole[4] == 0).sum() == (1 if inked else 0)
+    if inked:  # one line's ink per row, along the step on the marked side: no contours across the jump
+        np.testing.assert_allclose(ink[2:-2].sum(axis=1), 1, rtol=0.02)
+        assert ink[2:-2, size // 2 - 1].sum() < ink[2:-2, size // 2].sum()
+        assert not ink[:, : size // 2 - 2].any() and not ink[:, size // 2 + 2:].any()
+    else:
+        assert not ink.any()
+
+
+def test_antialiased_lines_closer_than_their_width_leave_the_lit_bands_paper():
+    # 600 layers over a linear ramp: 1.5 bands a pixel; the dark bands fill, the lit ones stay half paper
+    low, high, size = 0.05, 0.75, 281
+    rgba = toon_core.stylize(ramp_passes(size, low=low, high=high), "pen", shading="flat", outer_lines=False,
+                             curve="linear", layers=600)
+    ink = 1 - rgba[1:3, 10:-10, 0]
+    assert ink.mean() == pytest.approx(0.75, abs=0.02)
+    sparse = toon_core.stylize(ramp_passes(size, low=low, high=high), "pen", shading="flat", outer_lines=False,
+                               curve="linear", layers=100, line_width=2)  # 0.25 bands a pixel: 0.5 of ink
+    assert (1 - sparse[1:3, 10:-10, 0]).mean() == pytest.approx(0.5, abs=0.02)
