@@ -235,6 +235,72 @@ def test_strokes_stay_on_the_wall_when_the_camera_turns(yaw, tone):
         assert spacing * 0.9 <= np.median(tiles) <= spacing * 1.1, tiles
 
 
+def test_camera_space_normals_give_the_same_strokes():
+    """The frame is chosen from the world normal: camera-space normals (Blender's, +Z to the viewer) are turned back."""
+    world = yawed_wall(0.3, 20.0)
+    in_camera = toon_core.Passes(depth=world.depth, normal=world.camera_normals(), albedo=world.albedo,
+                                 world_to_camera=world.world_to_camera, world_to_ndc=world.world_to_ndc,
+                                 normal_space="camera")
+    expected = ink_of(world)
+    assert inside(expected).mean() > 0.3
+    np.testing.assert_array_equal(ink_of(in_camera), expected)
+
+
+def box_corner(side, *, tone=0.65, size=(WIDTH, HEIGHT)):
+    """A box's vertical corner at (0, 4, 0) seen from 45 degrees to its ``side`` (+1: from +X, -1: from -X), Z up.
+
+    Two faces show: the -Y face and the +X face (``side`` +1) or the -X face (-1).
+    Returns the passes and the (H, W) face mask: 1 the -Y face, 2 the side face.
+    """
+    width, height = size
+    forward = np.array([-side, 1.0, 0.0]) / math.sqrt(2)
+    up = np.array([0.0, 0.0, 1.0])
+    right = np.cross(forward, up)
+    location = np.eye(4)
+    location[:3, 0], location[:3, 1], location[:3, 2] = right, up, -forward  # Blender camera: looks down -Z
+    location[:3, 3] = (3.0 * side, 1.0, 0.0)
+    world_to_camera, world_to_ndc = camera.openexr_matrices(
+        location, camera.perspective_projection(width, height, fov_degrees=FOV))
+    ax, _, ay, _ = (np.broadcast_to(k, (height, width)).astype(np.float64) for k in
+                    camera.unprojection_coefficients((height, width), world_to_camera, world_to_ndc))
+    inverse = np.linalg.inv(world_to_camera.astype(np.float64))
+    rotation, origin = inverse[:3, :3], inverse[3, :3]
+    ray = ax[..., None] * rotation[0] + ay[..., None] * rotation[1] + rotation[2]  # world, per unit of depth
+    with np.errstate(divide="ignore", invalid="ignore"):
+        front = (4.0 - origin[1]) / ray[..., 1]  # the plane y = 4, x between 0 and -3 side
+        x_front = origin[0] + front * ray[..., 0]
+        front[~((x_front * side <= 0) & (x_front * side >= -3))] = np.inf
+        flank = (0.0 - origin[0]) / ray[..., 0]  # the plane x = 0, y from 4 to 7
+        y_flank = origin[1] + flank * ray[..., 1]
+        flank[~((y_flank >= 4) & (y_flank <= 7))] = np.inf
+    front[front <= 0] = np.inf
+    flank[flank <= 0] = np.inf
+    face = np.where(np.isfinite(front) & (front <= flank), 1, np.where(np.isfinite(flank), 2, 0))
+    normal = np.zeros((height, width, 3), np.float32)
+    normal[face == 1] = (0, -1, 0)
+    normal[face == 2] = (side, 0, 0)
+    depth = np.where(face == 1, front, np.where(face == 2, flank, 1e10)).astype(np.float32)
+    passes = toon_core.Passes(depth=depth, normal=normal, albedo=grey_for_intensity(np.full((height, width), tone,
+                              np.float32)), world_to_camera=world_to_camera, world_to_ndc=world_to_ndc)
+    return passes, face
+
+
+@pytest.mark.parametrize("side", [1, -1])
+def test_the_strokes_turn_the_corner_of_a_box_in_the_same_direction(side):
+    """Both faces of a vertical corner show the strokes rising to the right (each face's frame is u right, v up)."""
+    passes, face = box_corner(side)
+    ink = ink_of(passes)
+    found = {}
+    for number in (1, 2):
+        columns = np.flatnonzero((face == number).all(axis=0))
+        rows = slice(HEIGHT // 2 - 40, HEIGHT // 2 + 40)
+        patch = ink[rows, columns[8]:columns[-8]]
+        assert patch.shape[1] >= 48
+        found[number] = directions(patch)
+    for number, angles in found.items():  # about 55 degrees: 45 degrees on a face turned by 45 degrees
+        assert len(angles) == 1 and 35 <= angles[0] <= 75, found
+
+
 DOLLY_DEPTHS = np.geomspace(3.0, 3.0 * 2 ** 2.5, 15)
 """Two and a half octaves of depth, so the level steps (every other stroke gone) fall in between."""
 

@@ -26,8 +26,10 @@ Strokes anchored to surfaces (``anchor="surface"`` with the camera known)
     camera pans, dollies or rotates the strokes stay on the surfaces (with their
     direction); a face seen head-on shows them at ``angle`` (+90, +45 degrees).
     Where the normal's largest component changes (a 45 degree edge of a rounded
-    shape) the frame changes: the strokes keep their direction and spacing there
-    but not their phase.
+    shape) the frame changes: the strokes keep their spacing there but not their
+    phase, and keep their direction too except between the +-X and the +-Z faces
+    (Z up, as in Blender), where it turns by 90 degrees (a visible seam on round
+    shapes there; a scene with another axis up shows it elsewhere).
     To keep the on-screen spacing at ``spacing`` px at every depth, the world
     period is chosen per pixel among powers of two (levels) from the plane
     coordinate's screen gradient, so that the lines are between spacing / 2 and
@@ -47,8 +49,9 @@ Strokes in screen space (``anchor="screen"`` or no camera)
 Everything per stroke runs only on the pixels that get ink, compressed by bool
 masks (cheaper than gathering by index): direction 1 on all of them, direction 2
 on those below the first cross level, direction 3 on those of these below the
-second.  Per pixel, float32 arithmetic only: the level of detail is read from the
-bits of the gradient, a stroke's parity sets a sign bit, no branch or select.
+second.  Per pixel, float32 arithmetic only: the frame is chosen by a select, the
+level of detail is read from the bits of the gradient, a stroke's parity sets a
+sign bit.
 All arrays (h, w) float32 unless stated; inputs are never modified.
 """
 
@@ -333,7 +336,8 @@ class SurfaceFrame:
         rotation = inverse[:3, :3]  # camera -> world directions (row vectors)
         self.rotation, self.position = rotation, inverse[3, :3]
         self.depth, self.foreground, self.normal = depth, foreground, normal
-        self.normal_to_world = None if normal_space == "world" else rotation.astype(np.float32)
+        # camera-space normals are Blender's (+Z towards the viewer), the rotation's rows OpenEXR's (+Z forward)
+        self.normal_to_world = None if normal_space == "world" else (rotation * [[1], [1], [-1]]).astype(np.float32)
         coefficients = cam.unprojection_coefficients(depth.shape, world_to_camera, world_to_ndc,
                                                      origin=origin, frame_shape=frame_shape)
         ax, bx, ay, by = (np.asarray(c, np.float64) for c in coefficients)
