@@ -60,8 +60,8 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
         :func:`silhouette_positions`); ``centre``'s shift towards the mark is added.
     """
     distance = np.full(shape, np.inf, np.float32)
-    index, near = _distances(shape, pairs, within=within, centre=centre, smooth=smooth, positions=positions)
-    np.minimum.at(distance.reshape(-1), index, near)
+    _scatter(distance, _distance_groups(shape, pairs, within=within, centre=centre, smooth=smooth,
+                                        positions=positions), np.minimum)
     return distance
 
 
@@ -115,14 +115,33 @@ def _cells(shape, axis, rows, cols):
 
 def _distances(shape, pairs, *, within, centre, smooth, positions):
     """Flat pixel indices and their distances to the line (several per pixel; take the least)."""
+    groups = _distance_groups(shape, pairs, within=within, centre=centre, smooth=smooth, positions=positions)
+    if not groups:
+        return np.zeros(0, np.int64), np.zeros(0, np.float32)
+    return np.concatenate([g[0] for g in groups]), np.concatenate([g[1] for g in groups])
+
+
+def _scatter(target: np.ndarray, groups, combine) -> None:
+    """``target[i] = combine(target[i], value)`` for every (indices, values) group, in place.
+
+    Within a group the indices are distinct, so a gather, ``combine`` and a
+    scatter do it: much faster than ``combine.at`` over all groups at once."""
+    flat = target.reshape(-1)
+    for index, values in groups:
+        flat[index] = combine(flat[index], values)
+
+
+def _distance_groups(shape, pairs, *, within, centre, smooth, positions):
+    """The pixels near the line and their distances to it, as a list of (flat indices, distances)
+    groups, one per probe offset from the cells: distinct pixels within a group; a pixel may be in
+    several groups (take the least distance)."""
     height, width = shape
-    empty = np.zeros(0, np.int64), np.zeros(0, np.float32)
     if height < 2 or width < 2:  # no cells: the marked pixels themselves
         marked = np.flatnonzero(nb.mark_pairs(shape, pairs))
-        return marked, np.zeros(marked.size, np.float32)
+        return [(marked, np.zeros(marked.size, np.float32))]
     axis, rows, cols, t = _crossings(shape, pairs, centre, positions)
     if rows.size == 0:
-        return empty
+        return []
     ci, cj, side_crossing = _cells(shape, axis, rows, cols)
     present = side_crossing >= 0
     count = present.sum(axis=1)
@@ -151,8 +170,8 @@ def _distances(shape, pairs, *, within, centre, smooth, positions):
     for cells, sy, sx, ey, ex in segments:
         vy, vx = ey - sy, ex - sx
         groups.append((cells, sy, sx, vy, vx, np.maximum(vy * vy + vx * vx, np.float32(1e-12))))
-    corner = ci * width + cj  # flat index of each cell's first pixel
-    indices, distances = [], []
+    corner = ci * width + cj  # flat index of each cell's first pixel (distinct: cells are)
+    probes = []
     for dy in range(-r, r + 2):
         row_ok = (ci + dy >= 0) & (ci + dy < height)
         for dx in range(-r, r + 2):
@@ -173,9 +192,8 @@ def _distances(shape, pairs, *, within, centre, smooth, positions):
             keep = nearest < limit
             keep &= row_ok
             keep &= (cj + dx >= 0) & (cj + dx < width)
-            indices.append(corner[keep] + (dy * width + dx))
-            distances.append(np.sqrt(nearest[keep]))
-    return np.concatenate(indices), np.concatenate(distances)
+            probes.append((corner[keep] + (dy * width + dx), np.sqrt(nearest[keep])))
+    return probes
 
 
 def _first_and_last(present: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -271,9 +289,9 @@ def coverage_of_distance(distance: np.ndarray, width: float) -> np.ndarray:
 def line_coverage(shape: tuple[int, int], pairs: dict, width: float, *, centre: str = "edge",
                   positions: dict | None = None) -> np.ndarray:
     """(H, W) float32 coverage in [0, 1] of the line the marked pairs cross, ``width`` pixels wide."""
-    index, near = _distances(shape, pairs, within=width / 2 + 0.5, centre=centre, smooth=True, positions=positions)
+    groups = _distance_groups(shape, pairs, within=width / 2 + 0.5, centre=centre, smooth=True, positions=positions)
     cover = np.zeros(shape, np.float32)
-    np.maximum.at(cover.reshape(-1), index, coverage_of_distance(near, width))
+    _scatter(cover, [(index, coverage_of_distance(near, width)) for index, near in groups], np.maximum)
     return cover
 
 
@@ -288,16 +306,19 @@ def foreground_coverage(foreground: np.ndarray) -> np.ndarray:
     for axis in nb.AXES:
         a, b = nb.first(foreground, axis), nb.second(foreground, axis)
         pairs[axis] = (a ^ b, np.zeros_like(a))
-    index, near = _distances(foreground.shape, pairs, within=0.5, centre="midpoint", smooth=True, positions=None)
+    groups = _distance_groups(foreground.shape, pairs, within=0.5, centre="midpoint", smooth=True, positions=None)
     # clip(0.5 +- d) is monotone in d: the least distance of a pixel gives its smallest coverage
     # inside (from 1) and its largest outside (from 0), so no (H, W) array of distances is needed
-    inside = foreground.reshape(-1)[index]
     cover = foreground.astype(np.float32)
     half, zero, one = np.float32(0.5), np.float32(0), np.float32(1)
-    inner_cover = np.minimum(np.maximum(half + near[inside], zero), one)
-    outer_cover = np.minimum(np.maximum(half - near[~inside], zero), one)
-    np.minimum.at(cover.reshape(-1), index[inside], inner_cover)
-    np.maximum.at(cover.reshape(-1), index[~inside], outer_cover)
+    inner_groups, outer_groups = [], []
+    for index, near in groups:
+        inside = foreground.reshape(-1)[index]
+        inner_groups.append((index[inside], np.minimum(np.maximum(half + near[inside], zero), one)))
+        outside = ~inside
+        outer_groups.append((index[outside], np.minimum(np.maximum(half - near[outside], zero), one)))
+    _scatter(cover, inner_groups, np.minimum)
+    _scatter(cover, outer_groups, np.maximum)
     return cover
 
 
