@@ -308,7 +308,8 @@ class HatchParams(StyleParams):
         minimum=2.0, maximum=64.0,
     )
     angle: float = _param(
-        45.0, "Angle of the first strokes on screen, degrees counter-clockwise from horizontal.",
+        45.0, "Angle of the first strokes, degrees counter-clockwise from horizontal: on screen (anchor screen), "
+        "on every face seen head-on (anchor surface: the strokes are fixed on the surfaces, in the world).",
         minimum=-180.0, maximum=180.0,
     )
     white_threshold: float = _param(
