@@ -159,7 +159,7 @@ class Shading:
         if self._whole is not None:
             whole, rows = self._whole
             return whole._smoothed_light_luminance[rows]
-        return self._smoothed(luminance(self.passes.light))
+        return self._smoothed(_luminance_in_blocks(self.passes.light, self.block_rows))
 
     @cached_property
     def _smoothed_light(self) -> np.ndarray:
@@ -177,6 +177,16 @@ class Shading:
                             depth=passes.depth, normal=passes.normal,
                             identity=identity_of(passes.object_id, passes.object_index),
                             block_rows=self.block_rows)
+
+
+def _luminance_in_blocks(rgb: np.ndarray, block_rows: int | None) -> np.ndarray:
+    """:func:`luminance` of (H, W, 3) ``rgb``, a block of rows at a time (temporaries stay in cache)."""
+    if block_rows is None or rgb.shape[0] <= block_rows:
+        return luminance(rgb)
+    out = np.empty(rgb.shape[:2], np.float32)
+    for low in range(0, rgb.shape[0], block_rows):
+        out[low:low + block_rows] = luminance(rgb[low:low + block_rows])
+    return out
 
 
 def shade(passes: Passes, shading: str, *, light_smoothing: int = 0, block_rows: int | None = None) -> Shading:
