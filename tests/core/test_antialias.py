@@ -170,3 +170,17 @@ def test_the_white_background_blends_with_the_silhouette_coverage():
     rgb = toon_core.stylize(passes, "toon", shading="flat", outer_lines=False, inner_lines=False)[..., 0]
     body = rgb[48, 48]
     np.testing.assert_allclose(rgb, body * passes.alpha + 1 - passes.alpha, atol=1e-5)
+
+
+def test_silhouette_positions_at_the_crossings_equal_the_whole_pair_images():
+    from toon_core.styles.antialias import silhouette_positions, silhouette_positions_at
+
+    rng = np.random.default_rng(5)
+    foreground = rng.random((30, 41)) > 0.4
+    alpha = np.where(foreground, rng.uniform(0.5, 1.2, foreground.shape), rng.uniform(-0.1, 0.5, foreground.shape))
+    alpha = alpha.astype(np.float32)
+    whole = silhouette_positions(foreground, np.clip(alpha, 0, 1))
+    at = silhouette_positions_at(foreground, alpha)
+    for axis, image in whole.items():
+        flat = np.arange(image.size)
+        np.testing.assert_array_equal(at(axis, flat), image.reshape(-1))

@@ -57,7 +57,9 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
         ``SMOOTHING_REACH`` pixels away.
     positions : optional ``{axis: pair image}``, where each crossing lies, in
         pixels from the pair's midpoint towards its second pixel (e.g. from
-        :func:`silhouette_positions`); ``centre``'s shift towards the mark is added.
+        :func:`silhouette_positions`), or a function ``(axis, flat pair indices) ->
+        those offsets`` (:func:`silhouette_positions_at`); ``centre``'s shift
+        towards the mark is added.
     """
     distance = np.full(shape, np.inf, np.float32)
     _scatter(distance, _distance_groups(shape, pairs, within=within, centre=centre, smooth=smooth,
@@ -75,7 +77,8 @@ def _crossings(shape, pairs, centre, positions):
         i, j = np.divmod(flat, mark_a.shape[1])
         t = (mark_b.reshape(-1)[flat].astype(np.float32) - mark_a.reshape(-1)[flat].astype(np.float32)) * toward
         if positions is not None:
-            t += np.clip(positions[axis].reshape(-1)[flat], np.float32(-0.5), np.float32(0.5))
+            at = positions(axis, flat) if callable(positions) else positions[axis].reshape(-1)[flat]
+            t += np.clip(at, np.float32(-0.5), np.float32(0.5))
         axes.append(np.full(i.size, axis, np.int8))
         rows.append(i)
         cols.append(j)
@@ -339,3 +342,25 @@ def silhouette_positions(foreground: np.ndarray, alpha: np.ndarray) -> dict:
         toward_second[fg_a == nb.second(foreground, axis)] = 0
         out[axis] = toward_second.astype(np.float32, copy=False)
     return out
+
+
+def silhouette_positions_at(foreground: np.ndarray, alpha: np.ndarray):
+    """:func:`silhouette_positions` as a function of (axis, flat pair indices), computed at those pairs only.
+
+    The lines' crossings are few: this reads the alpha pass at their pixels
+    instead of building two whole pair images.
+    """
+    width = foreground.shape[1]
+    fg, cover = foreground.reshape(-1), alpha.reshape(-1)
+    zero, half, one = np.float32(0), np.float32(0.5), np.float32(1)
+
+    def at(axis: int, flat: np.ndarray) -> np.ndarray:
+        first = flat + flat // (width - 1) if axis == 1 else flat
+        second = first + (1 if axis == 1 else width)
+        summed = np.clip(cover[first], zero, one) + np.clip(cover[second], zero, one)
+        u = np.clip(summed - half, zero, one) - half
+        toward_second = np.where(fg[first], u, -u).astype(np.float32, copy=False)
+        toward_second[fg[first] == fg[second]] = 0
+        return toward_second
+
+    return at

@@ -60,7 +60,7 @@ from ..errors import ParameterError
 from ..passes import Passes
 from . import hatch, pen, sketch, toon  # noqa: F401  (style modules register themselves on import)
 from .intensity import Shading, resolve_shading, shade, warn_if_uncoloured
-from .antialias import SMOOTHING_REACH, foreground_coverage, line_coverage, silhouette_positions
+from .antialias import SMOOTHING_REACH, foreground_coverage, line_coverage, silhouette_positions_at
 from .compose import union
 from .neighbours import mark_pairs, widen
 from .outlines import inner_line_pairs, outer_line_pairs, weak_threshold
@@ -336,8 +336,7 @@ class SharedWork:
     def _outer(self, params: StyleParams, smooth: bool, key: tuple) -> np.ndarray:
         positions = None
         if smooth and self.alpha_coverage:  # the silhouette's position between pixels, from the alpha pass
-            positions = self._get(("silhouette positions",), lambda: silhouette_positions(
-                self.passes.foreground, np.clip(self.passes.alpha, np.float32(0), np.float32(1))))
+            positions = silhouette_positions_at(self.passes.foreground, self.passes.alpha)
         return self._get(key, lambda: self._coverage(self._outer_pairs(params), params.line_width, smooth, "edge",
                                                      positions))
 
