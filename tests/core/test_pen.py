@@ -152,3 +152,27 @@ def test_antialiased_lines_closer_than_their_width_leave_the_lit_bands_paper():
     sparse = toon_core.stylize(ramp_passes(size, low=low, high=high), "pen", shading="flat", outer_lines=False,
                                curve="linear", layers=100, line_width=2)  # 0.25 bands a pixel: 0.5 of ink
     assert (1 - sparse[1:3, 10:-10, 0]).mean() == pytest.approx(0.5, abs=0.02)
+
+
+def shaded_disc(shift, size=128, radius=50.3):
+    """A flat disc moved right by ``shift`` pixels, shaded darkest at its centre (intensity 0.15 + 0.7 r^2)."""
+    yy, xx = np.mgrid[:size, :size].astype(np.float32) + 0.5
+    r2 = ((xx - size / 2 - shift) ** 2 + (yy - size / 2 - 0.23) ** 2) / radius ** 2
+    depth = np.where(r2 < 1, 5.0, 1e10).astype(np.float32)
+    return flat_passes(depth, albedo=grey_for_intensity(np.clip(0.15 + 0.7 * r2, 0, 1)))
+
+
+def test_hatching_on_a_disc_moved_by_half_a_pixel_moves_with_it():
+    def ink(shift, antialias=True):
+        return 1 - toon_core.stylize(shaded_disc(shift), "pen", shading="flat", outer_lines=False,
+                                     antialias=antialias)[..., 0]
+
+    def popping_share(before, after):  # pixels whose ink jumps by more than half, over the inked ones
+        return (np.abs(after - before) > 0.5).sum() / (before > 0.25).sum()
+
+    assert popping_share(ink(0.0, False), ink(0.5, False)) > 0.5  # the original's lines pop from pixel to pixel
+    still, half, quarter = ink(0.0), ink(0.5), ink(0.25)
+    assert popping_share(still, half) < 0.03
+    assert popping_share(still, quarter) < 0.01
+    totals = np.array([still.sum(), quarter.sum(), half.sum()])
+    assert np.ptp(totals) < 0.005 * totals.mean()  # the amount of ink does not flicker
