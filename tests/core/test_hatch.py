@@ -308,9 +308,10 @@ DOLLY_DEPTHS = np.geomspace(3.0, 3.0 * 2 ** 2.5, 15)
 def test_a_slow_dolly_keeps_the_spacing_at_any_depth():
     """A 5 % dolly keeps the on-screen spacing within 10 %, across the octave steps too.
 
-    At 30 degrees: strokes at exactly 45 degrees cross every pixel at the same
-    sub-pixel phase, so each one's sampled weight varies by a few % with it and
-    the measure with them (errors up to 15 % between two depths there).
+    At 30 degrees: at exactly 45 degrees the pixel centres fall on lines 0.71 px
+    apart across the strokes, so the measure's stripes (half a period, down to
+    1.75 px) hold unequal shares of a stroke's ink by where it falls (errors up to
+    15 % between two depths there, in the measure, not in the strokes' ink).
     """
     spacing = HatchParams().spacing
     errors, jumps = [], []
@@ -331,9 +332,9 @@ def test_the_dominant_period_does_step_between_octaves():
 
 
 def test_on_screen_spacing_stays_near_spacing_at_any_depth():
-    """From 0.7 to 40 units away (57 times the distance): within 10 % of ``spacing``."""
+    """From 0.7 to 40 units away (57 times the distance): within 10 % of ``spacing`` (at 30 degrees, as above)."""
     spacing = HatchParams().spacing
-    found = [stroke_spacing(inside(ink_of(wall(0.65, depth=depth)))) for depth in np.geomspace(0.7, 40, 13)]
+    found = [stroke_spacing(inside(ink_of(wall(0.65, depth=depth), angle=30.0))) for depth in np.geomspace(0.7, 40, 13)]
     assert spacing * 0.9 <= min(found) and max(found) <= spacing * 1.1, found
 
 

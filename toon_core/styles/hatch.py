@@ -188,14 +188,18 @@ ROUNDING = np.float32(1.5 * 2 ** 23)
 """Added to a float32 below 2^22 in size, rounds it to a whole number (round half to even, as np.rint)."""
 
 
-def _strokes(phase: np.ndarray, period, coverage: np.ndarray, thinning: np.ndarray | None = None) -> np.ndarray:
+def _strokes(phase: np.ndarray, period, coverage: np.ndarray, thinning: np.ndarray | None = None,
+             inverse_footprint=None) -> np.ndarray:
     """Ink of strokes at the whole values of ``phase`` (1-D float32, overwritten); see :func:`stroke_ink`.
 
     ``thinning`` = 1 - odd_weight.  Each pixel sees only its nearest stroke (coverages
     stay below half a period): its distance is |phase - rint(phase)| periods, and its
     width ``(1 - q) w`` for an odd stroke, ``(1 + q) w`` for an even one (``w`` =
     coverage x period): the parity of rint(phase) sets the sign bit of q.
-    The pixel (a unit box) overlaps the stroke by ``clip(width/2 + 1/2 - distance, 0, min(width, 1))``.
+    The pixel, a box of width ``F`` across the stroke (``1 / inverse_footprint``;
+    |cos| + |sin| of the stroke's normal: the square pixel's extent that way), overlaps
+    the stroke by ``clip((width/2 - distance) / F + 1/2, 0, min(width / F, 1))``: each
+    stroke's total ink is its width wherever it falls between pixel centres.
     """
     if thinning is None:
         nearest = np.rint(phase)
@@ -215,8 +219,11 @@ def _strokes(phase: np.ndarray, period, coverage: np.ndarray, thinning: np.ndarr
         signed += np.float32(1)
         width *= signed
     ink = np.multiply(width, np.float32(0.5), out=nearest)
-    ink += np.float32(0.5)
     ink -= distance
+    if inverse_footprint is not None:
+        ink *= inverse_footprint
+        width *= inverse_footprint
+    ink += np.float32(0.5)
     np.maximum(ink, np.float32(0), out=ink)
     np.minimum(width, np.float32(1), out=width)
     return np.minimum(ink, width, out=ink)
@@ -408,12 +415,12 @@ class SurfaceFrame:
         return np.broadcast_to(np.add(columns[None, :], per_row, dtype=np.float32), shape)
 
     def at(self, chosen: np.ndarray, rows: slice = slice(None)):
-        """(u, v, a, b, d) at the ``chosen`` pixels (bool, the shape of the ``rows``), 1-D float32.
+        """(u, v, u_cols, u_rows, v_cols, v_rows) at the ``chosen`` pixels (bool, the shape of the ``rows``), 1-D float32.
 
         u, v : the world position's coordinates along the pixel's frame axes (scene units);
-        a, b, d : their screen metric, |grad u|^2, grad u . grad v, |grad v|^2 (units^2/px^2),
-        so a family of planes ``-s u + c v = const`` has the screen gradient
-        ``sqrt(s^2 a - 2 s c b + c^2 d)``.
+        u_cols ... v_rows : their change per column and per row on screen (units/px), so a
+        family of planes ``-s u + c v = const`` has the screen gradient
+        ``(c v_cols - s u_cols, c v_rows - s u_rows)``.
         """
         z, z_cols, z_rows = (x[chosen] for x in self.depth_steps(rows))
         along_x, along_z, flip_u, flip_v = self._classes(chosen, rows)
@@ -453,21 +460,14 @@ class SurfaceFrame:
                 cols = z_cols * slope + (z * axc + bxc) * r0 + (z * ayc + byc) * r1
                 rws = z_rows * slope + (z * axr + bxr) * r0 + (z * ayr + byr) * r1
             frame.append((coordinate, cols, rws))
+        for (coordinate, cols, rws), flip in zip(frame, (flip_u, flip_v)):
+            if flip.any():  # the frame's signs
+                signs = _signs(flip)
+                coordinate *= signs
+                cols *= signs
+                rws *= signs
         (u, uc, ur), (v, vc, vr) = frame
-        if flip_u.any():  # the frame's signs: u, v and their cross term change sign, not the squares
-            u *= _signs(flip_u)
-        if flip_v.any():
-            v *= _signs(flip_v)
-        a = np.multiply(uc, uc)
-        a += np.square(ur)
-        b = np.multiply(uc, vc)
-        b += np.multiply(ur, vr, out=ur)
-        d = np.multiply(vc, vc, out=vc)
-        d += np.square(vr, out=vr)
-        flip = np.not_equal(flip_u, flip_v, out=flip_u)
-        if flip.any():
-            b *= _signs(flip)
-        return u, v, a, b, d
+        return u, v, uc, ur, vc, vr
 
 
 def _signs(flip: np.ndarray) -> np.ndarray:
@@ -530,20 +530,28 @@ def level_of_detail(scaled_gradient: np.ndarray, spacing: float):
 
 
 def _anchored_ink(frame, angle: float, coverage: np.ndarray, spacing: float) -> np.ndarray:
-    """Ink of the anchored strokes at ``angle`` in the pixels' frames; ``frame`` = (u, v, a, b, d) of :meth:`SurfaceFrame.at`."""
-    u, v, a, b, d = frame
-    s, c = math.sin(math.radians(angle)), math.cos(math.radians(angle))
-    phase = np.multiply(v, np.float32(c))
-    phase -= np.multiply(u, np.float32(s))
-    # (spacing x the phase's screen gradient)^2 from the metric, then the level of detail
-    gradient = np.multiply(a, np.float32(spacing * spacing * s * s))
-    term = np.multiply(b, np.float32(-2 * spacing * spacing * s * c))
-    gradient += term
-    gradient += np.multiply(d, np.float32(spacing * spacing * c * c), out=term)
-    np.maximum(gradient, np.float32(0), out=gradient)  # rounding never makes it negative
-    scale, period, thinning = level_of_detail(np.sqrt(gradient, out=gradient), spacing)
+    """Ink of the anchored strokes at ``angle`` in the pixels' frames (``frame`` from :meth:`SurfaceFrame.at`)."""
+    u, v, uc, ur, vc, vr = frame
+    s, c = np.float32(math.sin(math.radians(angle))), np.float32(math.cos(math.radians(angle)))
+    phase = np.multiply(v, c)
+    phase -= np.multiply(u, s)
+    # the phase's screen gradient (units/px) across columns and rows
+    across = np.multiply(vc, c)
+    across -= np.multiply(uc, s)
+    down = np.multiply(vr, c)
+    down -= np.multiply(ur, s)
+    gradient = np.multiply(across, across)
+    gradient += np.square(down)
+    np.sqrt(gradient, out=gradient)
+    # the pixel's extent across the strokes, |cos| + |sin| of their normal on screen (1 to sqrt 2),
+    # as the filter's width: a stroke's ink then does not depend on where it falls between pixel centres
+    footprint = np.abs(across, out=across)
+    footprint += np.abs(down, out=down)
+    footprint += np.float32(1e-30)
+    inverse_footprint = np.divide(gradient, footprint, out=footprint)
+    scale, period, thinning = level_of_detail(np.multiply(gradient, np.float32(spacing), out=gradient), spacing)
     phase *= scale
-    return _strokes(phase, period, coverage, thinning)
+    return _strokes(phase, period, coverage, thinning, inverse_footprint)
 
 
 @functools.lru_cache(maxsize=64)
@@ -665,7 +673,9 @@ def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_thresho
                                  origin=(origin[0] + rows.start, origin[1]))[inked]
             for part in chosen:
                 phase = phase[part]
-            return _strokes(phase, np.float32(spacing), coverage)
+            normal = math.radians(angles[number] + 90.0)
+            footprint = abs(math.cos(normal)) + abs(math.sin(normal))
+            return _strokes(phase, np.float32(spacing), coverage, inverse_footprint=np.float32(1 / footprint))
         paper = np.subtract(np.float32(1), strokes(0, c1, ()))
         if second is not None:
             paper_2 = paper[second]
