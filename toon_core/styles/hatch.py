@@ -12,8 +12,10 @@ Tone
     directions to make that union exact: direction 1 takes all of it down to the
     first cross level, then widens more slowly while the next directions take the
     rest (:func:`direction_coverages`).  Each stroke's width is its coverage times the
-    local stroke period, drawn with a box filter across the stroke, so a flat
-    patch's mean ink is the target whatever the angle or spacing.
+    local stroke period, drawn with a box filter across the stroke as wide as the
+    pixel is that way (1 to sqrt 2 px), so a flat patch's mean ink is the target
+    whatever the angle or spacing, and each stroke's ink does not depend on where
+    it falls between pixel centres (no flicker as strokes move).
 
 Strokes anchored to surfaces (``anchor="surface"`` with the camera known)
     Each pixel's world position is reconstructed from its planar depth
