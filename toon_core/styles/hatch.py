@@ -464,7 +464,7 @@ class SurfaceFrame:
             frame.append((coordinate, cols, rws))
         for (coordinate, cols, rws), flip in zip(frame, (flip_u, flip_v)):
             if flip.any():  # the frame's signs
-                signs = _signs(flip)
+                signs = np.float32(-1) if flip.all() else _signs(flip)
                 coordinate *= signs
                 cols *= signs
                 rws *= signs
@@ -485,9 +485,16 @@ def _at(value, chosen):
 
 
 def _choose(pick, when, otherwise):
-    """``when`` where ``pick`` else ``otherwise`` (scalars or 1-D arrays); a scalar when both are the same scalar."""
+    """``when`` where ``pick`` else ``otherwise`` (scalars or 1-D arrays, not modified).
+
+    Without a select where one side is never picked (a block of one kind of surface)
+    or both are the same scalar; a scalar then if the side is one.
+    """
     if np.isscalar(when) and np.isscalar(otherwise) and when == otherwise:
         return np.float32(when)
+    picked = pick.any()
+    if not picked or pick.all():
+        return (when if picked else otherwise)
     return np.where(pick, when, otherwise).astype(np.float32, copy=False)
 
 
