@@ -123,23 +123,36 @@ def test_antialiased_lines_stay_off_the_white_border():
     assert ink[np.abs(intensity - first) < 0.005].sum() == pytest.approx(1, rel=0.01)
 
 
-@pytest.mark.parametrize("left, right, inked", [
+@pytest.mark.parametrize("left, right, original_inks", [
     (0.315, 0.545, True),  # bands 23 (odd) and 10 (even): the original inks the even side's pixel
     (0.30, 0.59, False),  # bands 24 and 8, both even: the original draws nothing
 ])
-def test_a_step_of_the_shading_is_inked_as_the_original_marks_it(left, right, inked):
+def test_a_step_of_the_shading_is_one_continuous_line(left, right, original_inks):
     size = 60
     intensity = np.where(np.arange(size) < size // 2, left, right).astype(np.float32)[None].repeat(9, axis=0)
     passes = flat_passes(np.full((9, size), 5.0), albedo=grey_for_intensity(intensity))
     whole = toon_core.stylize(passes, "pen", shading="flat", outer_lines=False, antialias=False)[..., 0]
     ink = 1 - toon_core.stylize(passes, "pen", shading="flat", outer_lines=False)[..., 0]
-    assert (whole[4] == 0).sum() == (1 if inked else 0)
-    if inked:  # one line's ink per row, along the step on the marked side: no contours across the jump
-        np.testing.assert_allclose(ink[2:-2].sum(axis=1), 1, rtol=0.02)
-        assert ink[2:-2, size // 2 - 1].sum() < ink[2:-2, size // 2].sum()
-        assert not ink[:, : size // 2 - 2].any() and not ink[:, size // 2 + 2:].any()
-    else:
-        assert not ink.any()
+    assert (whole[4] == 0).sum() == (1 if original_inks else 0)  # the original's parity rule
+    # anti-aliased: the band edges the step crosses are one line's ink per row, on the darker side,
+    # whatever the bands' parity (along a crease whose bands vary the original's line is dotted)
+    np.testing.assert_allclose(ink[2:-2].sum(axis=1), 1, rtol=0.02)
+    assert ink[2:-2, : size // 2].sum() > ink[2:-2, size // 2:].sum()  # the left is darker
+    assert not ink[:, : size // 2 - 2].any() and not ink[:, size // 2 + 2:].any()
+
+
+def test_a_crease_whose_bands_vary_along_it_is_not_dotted():
+    # a cube's edge: a white top face beside a front face whose shade changes along the edge
+    height, size = 40, 60
+    front = np.linspace(0.5, 0.7, height, dtype=np.float32)[:, None]
+    intensity = np.where(np.arange(size)[None, :] < size // 2, np.float32(0.9), front).astype(np.float32)
+    passes = flat_passes(np.full((height, size), 5.0), albedo=grey_for_intensity(intensity))
+    near_edge = slice(size // 2 - 2, size // 2 + 2)
+    ink = 1 - toon_core.stylize(passes, "pen", shading="flat", outer_lines=False)[..., 0]
+    assert ink[2:-2, near_edge].sum(axis=1).min() >= 0.95  # every row of the edge inked
+    # the original marks the edge only where the front face's band is odd: a dotted line
+    original = 1 - toon_core.stylize(passes, "pen", shading="flat", outer_lines=False, antialias=False)[..., 0]
+    assert np.count_nonzero(original[2:-2, near_edge].sum(axis=1) == 0) > 5
 
 
 def test_antialiased_lines_closer_than_their_width_leave_the_lit_bands_paper():

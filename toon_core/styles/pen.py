@@ -13,9 +13,11 @@ level|``), so lines keep their place and width at any slope, and lines closer
 than a pixel shade it in proportion instead of aliasing (but the lit bands keep
 paper: :data:`LIT_BAND_INK`).  Where the shading jumps (an occlusion, a crease,
 a shadow's edge: neighbours more than :data:`JUMP_LEVELS` bands apart, or
-across an outer line) there is no contour to follow: those band edges are inked
-as the original does, on the pairs' marked pixels (:func:`jump_pairs`),
-anti-aliased along the edge.
+across an outer line) there is no contour to follow: the band edges the jump
+crosses are drawn as one line along it, on its darker side (:func:`jump_pairs`),
+anti-aliased along the edge.  (The original marks such a pair only when the
+parity of both bands and its break rule say so, which along a crease whose
+bands vary gives a dotted line; ``antialias=False`` keeps that.)
 """
 
 from __future__ import annotations
@@ -285,14 +287,14 @@ def jump_pairs(
     level: np.ndarray,
     *,
     white_threshold: float = 0.8,
-    break_threshold: float = 0.5,
 ) -> dict:
-    """The pairs :func:`pen_ink_pairs` marks (same options) among the ``jumped`` pairs (:func:`jumps`),
-    found on those pairs alone: the band edges :func:`hatching_coverage` leaves out.
+    """The ``jumped`` pairs (:func:`jumps`) inside ``drawable`` as marked pairs, marked on the darker
+    pixel unless it is white (at or above ``white_threshold``): one line along each jump, for the band
+    edges it crosses, which :func:`hatching_coverage` leaves out.  Pairs reaching out of ``drawable``
+    are silhouettes: the outer lines' to draw.
 
     ``level`` : (H, W) :func:`drawable_level` of the same intensity, layers and curve."""
     height, width = intensity.shape
-    factor = np.float32(1.0 + break_threshold)
     flat_intensity, flat_level, flat_drawable = intensity.reshape(-1), level.reshape(-1), drawable.reshape(-1)
     out = {}
     for axis in nb.AXES:
@@ -301,16 +303,13 @@ def jump_pairs(
         row, col = np.divmod(index, jump.shape[1])
         first = row * width + col
         second = first + (width if axis == 0 else 1)
-        values, blanks = [], []
-        for pixel in (first, second):
-            lit = flat_intensity[pixel]
-            blank = (lit >= np.float32(white_threshold)) | ~flat_drawable[pixel]
-            odd = (np.floor(flat_level[pixel]).astype(np.int32) & 1).astype(bool)
-            values.append(np.where(odd & ~blank, lit, np.float32(0)))
-            blanks.append(blank)
+        inside = flat_drawable[first] & flat_drawable[second]
+        first_darker = flat_level[first] >= flat_level[second]  # the level rises as the shade darkens
+        darker = np.where(first_darker, first, second)
+        inked = inside & (flat_intensity[darker] < np.float32(white_threshold))
         mark_first, mark_second = np.zeros(jump.shape, bool), np.zeros(jump.shape, bool)
-        mark_first.reshape(-1)[index] = (values[1] > values[0] * factor) & ~blanks[0]
-        mark_second.reshape(-1)[index] = (values[0] > values[1] * factor) & ~blanks[1]
+        mark_first.reshape(-1)[index] = inked & first_darker
+        mark_second.reshape(-1)[index] = inked & ~first_darker
         out[axis] = (mark_first, mark_second)
     return out
 
@@ -338,8 +337,8 @@ def draw(work, params: PenParams, out: np.ndarray) -> None:
     outer = work.outer_pairs(params)
     steps, jumped = jumps(level, {axis: outer[axis][0] | outer[axis][1] for axis in nb.AXES})
     # the band edges at jumps, over every row: their anti-aliasing looks along the line
-    across = work.ink(jump_pairs(intensity, drawable, jumped, level, white_threshold=params.white_threshold,
-                                 break_threshold=params.break_threshold), params)
+    across = work.ink(jump_pairs(intensity, drawable, jumped, level, white_threshold=params.white_threshold),
+                      params)
     rows = slice(max(kept.start - 1, 0), min(kept.stop + 1, height))  # slopes read a row each side
     pair_rows = slice(rows.start, rows.stop - 1)
     contours = _contour_coverage(
