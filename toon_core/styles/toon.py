@@ -96,18 +96,30 @@ def band_colour(
         factor /= np.fmax(lum, np.float32(1e-30))
     elif scale != "light":
         raise ValueError(f"scale must be 'light' or 'intensity', got {scale!r}")
-    brightest = np.fmax(base[..., 0], base[..., 1])
-    np.fmax(brightest, base[..., 2], out=brightest)
-    # the top band of a saturated colour: the largest channel at 1, the hue kept
-    with np.errstate(divide="ignore"):  # a black base: 1/0 = inf, no limit
-        np.fmin(factor, np.divide(np.float32(1), brightest, out=brightest), out=factor)
-    channel, work, spare = (np.empty_like(factor) for _ in range(3))  # reused for every channel
+    # a base within [0, 1] times a light level within [0, 1] can neither clip nor leave [0, 1]
+    # (the usual case: albedo without emission); NaN fails these tests and takes the safe way
+    within_unit = scale == "light" and _within_unit(base) and _within_unit(factor)
+    if not within_unit:
+        brightest = np.fmax(base[..., 0], base[..., 1])
+        np.fmax(brightest, base[..., 2], out=brightest)
+        # the top band of a saturated colour: the largest channel at 1, the hue kept
+        with np.errstate(divide="ignore"):  # a black base: 1/0 = inf, no limit
+            np.fmin(factor, np.divide(np.float32(1), brightest, out=brightest), out=factor)
+    channel, work = np.empty_like(factor), np.empty_like(factor)  # reused for every channel
     for c in range(3):
         np.multiply(base[..., c], factor, out=channel)
-        np.fmin(channel, np.float32(1), out=channel)  # rounding only (fmin, fmax: NaN becomes 1)
-        np.fmax(channel, np.float32(0), out=channel)
-        encode_in_place(channel, work, spare, out=out[..., c])
+        if not within_unit:
+            np.fmin(channel, np.float32(1), out=channel)  # rounding only (fmin, fmax: NaN becomes 1)
+            np.fmax(channel, np.float32(0), out=channel)
+        encode_in_place(channel, work, out=out[..., c])
     return out
+
+
+def _within_unit(image: np.ndarray) -> bool:
+    """Whether every value of ``image`` lies in [0, 1] (False if any is NaN)."""
+    if image.size == 0:
+        return True
+    return bool(image.min() >= 0) and bool(image.max() <= 1)
 
 
 def channel_colour(lit: np.ndarray, *, layers: int, out: np.ndarray | None = None) -> np.ndarray:
