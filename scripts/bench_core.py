@@ -5,9 +5,9 @@ Prints, for each style and for read_passes on a 1080p EXR: the median of
 np.copyto of the input bytes (the floor any full-image pass must pay).  The
 requirement is every style within 10x that copy.
 
-Each run times the copy right before the style, and the ratio printed is the
-median of those paired ratios: on a shared machine the load changes both alike,
-so the ratio holds steady while the milliseconds swing.
+Each run times the copy right before the style; the ratio printed is the least
+time of the style over the least time of the copy (the least of several runs is
+the figure to compare, as ``timeit`` advises), and the median is printed beside it.
 
     .venv/bin/python scripts/bench_core.py [--runs 7] [--width 1920 --height 1080]
 """
@@ -44,11 +44,16 @@ def median_ms(function, runs: int) -> float:
     return statistics.median(times) * 1000
 
 
-def paired(function, reference, runs: int) -> tuple[float, float]:
-    """(median ms of ``function``, median of its time over ``reference``'s, each run timing both)."""
+def paired(function, reference, runs: int) -> tuple[float, float, float]:
+    """(least ms of ``function``, its median ms, least time over ``reference``'s least), the two
+    timed in turn on every run.
+
+    The least of several runs is the figure to compare (as ``timeit`` advises: higher
+    ones are other work getting in the way); on this kind of shared virtual machine the
+    medians of the same code swing 2x from one minute to the next."""
     function()
     reference()
-    times, ratios = [], []
+    times, references = [], []
     for _ in range(runs):
         start = time.perf_counter()
         reference()
@@ -56,8 +61,8 @@ def paired(function, reference, runs: int) -> tuple[float, float]:
         function()
         end = time.perf_counter()
         times.append(end - middle)
-        ratios.append((end - middle) / (middle - start))
-    return statistics.median(times) * 1000, statistics.median(ratios)
+        references.append(middle - start)
+    return min(times) * 1000, statistics.median(times) * 1000, min(times) / min(references)
 
 
 def main() -> int:
@@ -83,7 +88,6 @@ def main() -> int:
     print(f"{args.width}x{args.height}, foreground {passes.foreground.mean():.0%}, "
           f"{input_bytes / 1e6:.0f} MB of passes, median of {args.runs} runs, NumPy {np.__version__}")
     print(f"np.copyto of the input bytes: {copy_ms:.1f} ms")
-    print(f"{'what':30s}{'ms':>9s}{'MP/s':>9s}{'x copy':>9s}")
 
     def bench(function):
         return paired(function, copy_inputs, args.runs)
@@ -105,11 +109,12 @@ def main() -> int:
         rows.append(("write_image (PNG)", *bench(lambda: toon_core.write_image(Path(folder) / "t.png", rgba))))
 
     failed = False
-    for name, ms, ratio in rows:
+    print(f"{'what':30s}{'least ms':>9s}{'median':>9s}{'MP/s':>9s}{'x copy':>9s}")
+    for name, ms, median, ratio in rows:
         mark = ""
         if name.startswith(("stylize ", "  ")) and ratio > LIMIT:
             mark, failed = f"  over the {LIMIT:g}x limit", True
-        print(f"{name:30s}{ms:9.1f}{megapixels / (ms / 1000):9.1f}{ratio:9.1f}{mark}")
+        print(f"{name:30s}{ms:9.1f}{median:9.1f}{megapixels / (ms / 1000):9.1f}{ratio:9.1f}{mark}")
     return 1 if failed else 0
 
 
