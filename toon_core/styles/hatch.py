@@ -745,15 +745,15 @@ def surface_frame(passes) -> SurfaceFrame | None:
 
 def draw(work, params: HatchParams, out: np.ndarray) -> None:
     """The hatch style into the (h, w, 4) canvas ``out``: strokes and lines in ink on paper."""
-    intensity = tone(work.shading(params), albedo_tone=params.albedo_tone)
     # the strokes only on the rows the canvas keeps (and a margin: they read one row each side)
     height = work.passes.shape[0]
     kept = getattr(work, "kept_rows", None) or slice(0, height)
     low, high = max(kept.start - 2, 0), min(kept.stop + 2, height)
+    intensity = tone(work.shading(params).rows(slice(low, high)), albedo_tone=params.albedo_tone)
     passes = work.passes if (low, high) == (0, height) else work.passes.crop(slice(low, high), slice(None))
     anchored = surface_frame(passes) if params.anchor == "surface" else None
     strokes = hatch_ink(
-        intensity[low:high],
+        intensity,
         passes.foreground,
         spacing=params.spacing * params.line_width,
         angle=params.angle,
@@ -763,11 +763,8 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
         surface=anchored,
         origin=getattr(passes, "origin", (0, 0)),
     )
-    if strokes.shape[0] == height:
-        ink = strokes
-    else:  # rows beyond the margin are not kept: left blank
-        ink = np.zeros(work.passes.shape, np.float32)
-        ink[low:high] = strokes
+    ink = strokes[kept.start - low:kept.stop - low]  # the kept rows only, from here on (the rest unfinished)
+    out = out[kept]
     layers = [work.lines(params)]
     if params.contours:
         layers.append(work.ink(pen_ink_pairs(
@@ -776,7 +773,7 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
             curve=_PEN.curve,
         ), params))
     for layer in layers:
-        np.maximum(ink, layer, out=ink)
+        np.maximum(ink, layer[kept], out=ink)
     # each channel is base + coverage x step: RGB paper + (ink - paper) x coverage and alpha 1, or
     # (transparent) the ink colour and alpha the coverage; channels alike are computed once
     ink_colour, paper_colour = params.ink_colour, params.paper_colour
