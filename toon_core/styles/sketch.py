@@ -68,14 +68,21 @@ def draw(work, params: SketchParams, out: np.ndarray) -> None:
         traced = toon.paint(work, params, planar(work.passes.shape))
         ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
     else:
-        plain = params.replace(antialias=False, outer_lines=False, inner_lines=False)
+        # derived parameters, made once per frame (validating a dataclass costs a fraction of a ms)
+        frame = work.line_work
+        plain = frame.cached(("sketch plain", params), lambda: params.replace(
+            antialias=False, outer_lines=False, inner_lines=False))
         traced = toon.paint(work, plain, planar(work.passes.shape))
         ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
         # the toon's lines as the tracing of a line draws them: as wide as both its edges
         # (computed once per frame, on the whole foreground, like every style's lines)
-        stroke = params.replace(line_width=min(2 * params.line_width, 32))
+        stroke = frame.cached(("sketch stroke", params), lambda: params.replace(
+            line_width=min(2 * params.line_width, 32)))
         if params.outer_lines or params.inner_lines:
-            ink = compose.union(ink, work.lines(stroke))
+            kept = work.kept_rows or slice(None)
+            compose.ink_on_paper(out[kept], compose.union(ink[kept], work.lines(stroke)[kept]),
+                                 transparent=params.transparent)
+            return
     kept = work.kept_rows or slice(None)
     compose.ink_on_paper(out[kept], ink[kept], transparent=params.transparent)
 
