@@ -28,25 +28,42 @@ def colour_change_pairs(rgb: np.ndarray, *, threshold: float = 0.15) -> dict:
     Each change is inked once, on the darker pixel of the pair, so lines are one
     pixel wide.
     """
-    planes = [rgb[..., c] for c in range(3)]  # contiguous when rgb is planar
+    height, width = rgb.shape[:2]
+    planes = [np.ascontiguousarray(rgb[..., c]) for c in range(3)]  # no copy when rgb is planar
     brightness = planes[0] + planes[1]  # (not rgb.sum(axis=-1): a reduction 3 long per pixel is slow)
     brightness += planes[2]
     limit = np.float32(threshold) ** 2
     pairs = {}
     for axis in nb.AXES:
+        # along rows, on the flat pixels (twice as fast as 2-D column slices); the pairs that
+        # straddle the end of a row are dropped when the pair image is cut out below
+        step = width if axis == 0 else 1
+        flat = [plane.reshape(-1) for plane in planes]
         distance_squared = None
-        for plane in planes:
-            delta = nb.second(plane, axis) - nb.first(plane, axis)
+        for plane in flat:
+            delta = plane[step:] - plane[:-step]
             delta *= delta
             if distance_squared is None:
                 distance_squared = delta
             else:
                 distance_squared += delta
         change = distance_squared > limit
-        first_darker = nb.first(brightness, axis) <= nb.second(brightness, axis)
+        bright = brightness.reshape(-1)
+        first_darker = bright[:-step] <= bright[step:]
         first_marked = change & first_darker
-        pairs[axis] = (first_marked, np.logical_xor(change, first_marked, out=change))
+        second_marked = np.logical_xor(change, first_marked, out=change)
+        pairs[axis] = tuple(_pair_image(marks, height, width, axis) for marks in (first_marked, second_marked))
     return pairs
+
+
+def _pair_image(flat: np.ndarray, height: int, width: int, axis: int) -> np.ndarray:
+    """A pair image (see :mod:`toon_core.styles.neighbours`) from flat pair values: entry i pairs
+    pixel i with pixel i + width (axis 0) or i + 1 (axis 1, whose row-end entries are dropped)."""
+    if axis == 0:
+        return flat.reshape(height - 1, width)
+    padded = np.empty(height * width, flat.dtype)
+    padded[:-1] = flat
+    return np.ascontiguousarray(padded.reshape(height, width)[:, :-1])
 
 
 # The sketch style's entry in the style table (see toon_core/styles/stylize.py).
