@@ -7,7 +7,9 @@ requirement is every style within 10x that copy.
 
 Each run times the copy right before the style; the ratio printed is the least
 time of the style over the least time of the copy (the least of several runs is
-the figure to compare, as ``timeit`` advises), and the median is printed beside it.
+the figure to compare, as ``timeit`` advises), and the median is printed beside it,
+and the same ratio in user CPU time (which the kernel's page reclaim on a shared
+virtual machine does not inflate).
 
     .venv/bin/python scripts/bench_core.py [--runs 7] [--width 1920 --height 1080]
 """
@@ -20,6 +22,7 @@ for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")  # one core, before NumPy loads
 
 import argparse  # noqa: E402
+import resource  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -44,30 +47,39 @@ def median_ms(function, runs: int) -> float:
     return statistics.median(times) * 1000
 
 
-def paired(function, reference, runs: int) -> tuple[float, float, float]:
-    """(least ms of ``function``, its median ms, least time over ``reference``'s least), the two
-    timed in turn on every run.
+def paired(function, reference, runs: int) -> tuple[float, float, float, float]:
+    """(least ms of ``function``, its median ms, least time over ``reference``'s least, the same in
+    user CPU time), the two timed in turn on every run.
 
     The least of several runs is the figure to compare (as ``timeit`` advises: higher
-    ones are other work getting in the way); on this kind of shared virtual machine the
-    medians of the same code swing 2x from one minute to the next."""
+    ones are other work getting in the way).  On this kind of virtual machine the
+    kernel reclaims idle pages in bursts of a few seconds, when every run takes
+    thousands of page faults and up to twice its time in system time; user CPU time
+    (``getrusage``) does not see them."""
     function()
     reference()
-    times, references = [], []
+    times, references, cpu, reference_cpu = [], [], [], []
     for _ in range(runs):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), _user_seconds()
         reference()
-        middle = time.perf_counter()
+        middle, middle_cpu = time.perf_counter(), _user_seconds()
         function()
-        end = time.perf_counter()
+        end, end_cpu = time.perf_counter(), _user_seconds()
         times.append(end - middle)
         references.append(middle - start)
-    return min(times) * 1000, statistics.median(times) * 1000, min(times) / min(references)
+        cpu.append(end_cpu - middle_cpu)
+        reference_cpu.append(middle_cpu - start_cpu)
+    return (min(times) * 1000, statistics.median(times) * 1000, min(times) / min(references),
+            min(cpu) / max(min(reference_cpu), 1e-6))
+
+
+def _user_seconds() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_utime
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=15)
+    parser.add_argument("--runs", type=int, default=25)
     parser.add_argument("--width", type=int, default=1920)
     parser.add_argument("--height", type=int, default=1080)
     args = parser.parse_args()
@@ -109,12 +121,12 @@ def main() -> int:
         rows.append(("write_image (PNG)", *bench(lambda: toon_core.write_image(Path(folder) / "t.png", rgba))))
 
     failed = False
-    print(f"{'what':30s}{'least ms':>9s}{'median':>9s}{'MP/s':>9s}{'x copy':>9s}")
-    for name, ms, median, ratio in rows:
+    print(f"{'what':30s}{'least ms':>9s}{'median':>9s}{'MP/s':>9s}{'x copy':>9s}{'x (CPU)':>9s}")
+    for name, ms, median, ratio, cpu_ratio in rows:
         mark = ""
         if name.startswith(("stylize ", "  ")) and ratio > LIMIT:
             mark, failed = f"  over the {LIMIT:g}x limit", True
-        print(f"{name:30s}{ms:9.1f}{median:9.1f}{megapixels / (ms / 1000):9.1f}{ratio:9.1f}{mark}")
+        print(f"{name:30s}{ms:9.1f}{median:9.1f}{megapixels / (ms / 1000):9.1f}{ratio:9.1f}{cpu_ratio:9.1f}{mark}")
     return 1 if failed else 0
 
 
