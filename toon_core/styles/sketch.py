@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from ..colour import srgb_decode, srgb_encode
 from . import neighbours as nb
 
 
@@ -66,6 +69,96 @@ def _pair_image(flat: np.ndarray, height: int, width: int, axis: int) -> np.ndar
     return np.ascontiguousarray(padded.reshape(height, width)[:, :-1])
 
 
+CANDIDATE_SHARE = 0.25
+"""traced_changes gives up (and the whole picture is traced) when more pairs than this share may change."""
+
+
+def traced_changes(work, plain, *, threshold: float) -> dict | None:
+    """:func:`colour_change_pairs` of the toon picture ``plain`` paints (no lines), without painting it.
+
+    A pair of pixels can differ in colour by more than ``threshold`` only where
+    the foreground or the band differs between them, or the surface colour by more
+    than ``e`` in some channel: within a band, channels of surface colours within
+    ``e`` of each other are drawn within ``encode(e)`` of each other (the sRGB
+    curve is concave from 0, so ``|encode(a) - encode(b)| <= encode(|a - b|)``),
+    and ``e`` is chosen so that three such channels stay below the threshold.
+    Those pairs are found first, and the toon colour (exactly as
+    :func:`toon_core.styles.toon.band_colour` computes it, white off the
+    foreground) is computed at their pixels alone.  Returns None where that does
+    not apply (other band sources and colour modes, flat shading) or does not pay
+    (more than :data:`CANDIDATE_SHARE` of the pairs).
+    """
+    shading = work.shading(plain)
+    if plain.colour_mode != "value" or plain.band_source != "light" or shading.mode == "flat":
+        return None
+    height, width = work.passes.shape
+    if height < 2 or width < 2:
+        return None
+    bands = np.ascontiguousarray(toon.toon_bands(shading, layers=plain.layers, band_source="light",
+                                                 cleanup=plain.band_cleanup)).reshape(-1)
+    drawn = np.ascontiguousarray(work.passes.foreground).reshape(-1)
+    surface = shading.surface
+    planes = [np.ascontiguousarray(surface[..., c]).reshape(-1) for c in range(3)]
+    levels = toon.band_levels(plain.layers)
+    limit = np.float32(threshold) ** 2
+    # surfaces within [0, 1] are drawn at their band's level unclipped (else compare them exactly)
+    within = all(toon._within_unit(plane) for plane in planes)
+    tolerance = np.float32(srgb_decode(np.float32(max(threshold - 1e-4, 0.0) / math.sqrt(3))) if within else 0)
+    found = {}
+    for axis in nb.AXES:
+        step = width if axis == 0 else 1
+        differs = np.not_equal(bands[:-step], bands[step:])
+        for plane in planes:
+            if tolerance > 0:
+                delta = np.subtract(plane[:-step], plane[step:])
+                differs |= np.abs(delta, out=delta) > tolerance
+            else:
+                differs |= plane[:-step] != plane[step:]
+        differs &= drawn[:-step] | drawn[step:]  # two background pixels are both white
+        differs |= drawn[:-step] != drawn[step:]
+        if axis == 1:
+            differs[width - 1::width] = False  # a row's last pixel and the next row's first
+        index = np.flatnonzero(differs)
+        if index.size > CANDIDATE_SHARE * differs.size:
+            return None
+        found[axis] = index
+    pairs = {}
+    for axis, index in found.items():
+        step = width if axis == 0 else 1
+        first, second = (_colours_at(pixels, planes, bands, drawn, levels) for pixels in (index, index + step))
+        distance = sum((b - a) ** 2 for a, b in zip(first, second))
+        change = distance > limit
+        first_darker = (first[0] + first[1] + first[2]) <= (second[0] + second[1] + second[2])
+        shape = (height - 1, width) if axis == 0 else (height, width - 1)
+        at = index if axis == 0 else index - index // width  # flat pixel -> flat pair index
+        marks = []
+        for mark in (change & first_darker, change & ~first_darker):
+            image = np.zeros(shape, bool)
+            image.reshape(-1)[at[mark]] = True
+            marks.append(image)
+        pairs[axis] = tuple(marks)
+    return pairs
+
+
+def _colours_at(pixels, planes, bands, drawn, levels):
+    """(r, g, b) display colours of plain toon at flat ``pixels``: band_colour's, white off the foreground."""
+    base = [plane[pixels] for plane in planes]
+    factor = levels[bands[pixels]]
+    brightest = np.fmax(np.fmax(base[0], base[1]), base[2])
+    with np.errstate(divide="ignore"):  # a black base: no limit (as band_colour)
+        np.fmin(factor, np.float32(1) / brightest, out=factor)
+    inside = drawn[pixels]
+    colours = []
+    for channel in base:
+        lit = channel * factor
+        np.fmin(lit, np.float32(1), out=lit)
+        np.fmax(lit, np.float32(0), out=lit)
+        encoded = srgb_encode(lit)
+        encoded[~inside] = 1  # the background is white paper
+        colours.append(encoded)
+    return colours
+
+
 # The sketch style's entry in the style table (see toon_core/styles/stylize.py).
 
 from . import compose, toon  # noqa: E402
@@ -89,8 +182,11 @@ def draw(work, params: SketchParams, out: np.ndarray) -> None:
         frame = work.line_work
         plain = frame.cached(("sketch plain", params), lambda: params.replace(
             antialias=False, outer_lines=False, inner_lines=False))
-        traced = toon.paint(work, plain, planar(work.passes.shape))
-        ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
+        changes = traced_changes(work, plain, threshold=params.threshold)
+        if changes is None:  # colours too varied to be worth finding the changes first
+            changes = colour_change_pairs(toon.paint(work, plain, planar(work.passes.shape)),
+                                          threshold=params.threshold)
+        ink = work.ink(changes, params)
         # the toon's lines as the tracing of a line draws them: as wide as both its edges
         # (computed once per frame, on the whole foreground, like every style's lines)
         stroke = frame.cached(("sketch stroke", params), lambda: params.replace(
