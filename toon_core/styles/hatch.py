@@ -796,13 +796,13 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
 
 
 def halo(params: HatchParams) -> int:
-    """Rows a strip needs in all: the shading's (as the toon's; the strokes' depth steps read one row
-    each side, within that; the lines have a window of their own).  The contours (the pen's pairs of
-    the shading) look as far as the shared work and two rows more."""
+    """Rows a strip needs in all: the strokes' margin of two rows and the depth steps' one more (the
+    shading and the lines are computed on the whole foreground box).  The contours (the pen's pairs
+    of the shading) look as far as the shared work and two rows more."""
     if params.contours:
         from .stylize import shared_rows
         return shared_rows(params) + 2
-    return params.light_smoothing + 6
+    return 4
 
 
-register_style(HatchParams, draw=draw, halo=halo)
+register_style(HatchParams, draw=draw, halo=halo, kept_rows_only=True)

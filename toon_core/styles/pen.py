@@ -325,14 +325,15 @@ def draw(work, params: PenParams, out: np.ndarray) -> None:
     """The pen style into the (h, w, 4) canvas ``out``: hatching and lines, black on white."""
     intensity = work.shading(params).intensity
     drawable = work.passes.foreground
+    height = intensity.shape[0]
+    kept = work.kept_rows or slice(0, height)  # the halo's rows are read, not drawn
     if not params.antialias:  # the original's whole pixels
         hatching = work.ink(pen_ink_pairs(intensity, drawable, layers=params.layers,
                                           white_threshold=params.white_threshold,
                                           break_threshold=params.break_threshold, curve=params.curve), params)
-        compose.ink_on_paper(out, compose.union(hatching, work.lines(params)), transparent=params.transparent)
+        compose.ink_on_paper(out[kept], compose.union(hatching[kept], work.lines(params)[kept]),
+                             transparent=params.transparent)
         return
-    height = intensity.shape[0]
-    kept = work.kept_rows or slice(0, height)  # the halo's rows are read, not drawn
     level = drawable_level(intensity, drawable, layers=params.layers, curve=params.curve)
     outer = work.outer_pairs(params)
     steps, jumped = jumps(level, {axis: outer[axis][0] | outer[axis][1] for axis in nb.AXES})
@@ -355,4 +356,4 @@ def draw(work, params: PenParams, out: np.ndarray) -> None:
     compose.ink_on_paper(out[kept], ink, transparent=params.transparent)
 
 
-register_style(PenParams, draw=draw)
+register_style(PenParams, draw=draw, kept_rows_only=True)

@@ -32,12 +32,15 @@ class StyleEntry:
         rows plus ``neighbourhood`` (a style that combines the shading and the
         lines pixel by pixel needs only the shading's rows: the lines are
         computed on a window of their own).
+    kept_rows_only : the style writes the kept rows of ``out`` (``work.kept_rows``) and
+        nothing else, so its strips can be drawn straight into the picture.
     """
 
     params_type: type
     draw: Callable[[Any, Any, Any], None]
     neighbourhood: Callable[[Any], int] = _no_extra_rows
     halo: Callable[[Any], int] | None = None
+    kept_rows_only: bool = False
 
 
 _STYLES: dict[type, StyleEntry] = {}
@@ -49,11 +52,12 @@ def register_style(
     draw: Callable[[Any, Any, Any], None],
     neighbourhood: Callable[[Any], int] = _no_extra_rows,
     halo: Callable[[Any], int] | None = None,
+    kept_rows_only: bool = False,
 ) -> StyleEntry:
     """Declare the style drawn for ``params_type`` (a StyleParams subclass); once per type."""
     if params_type in _STYLES:
         raise ValueError(f"a style is already registered for {params_type.__name__}")
-    entry = StyleEntry(params_type, draw, neighbourhood, halo)
+    entry = StyleEntry(params_type, draw, neighbourhood, halo, kept_rows_only)
     _STYLES[params_type] = entry
     return entry
 

@@ -200,4 +200,5 @@ def draw(work, params: SketchParams, out: np.ndarray) -> None:
     compose.ink_on_paper(out[kept], ink[kept], transparent=params.transparent)
 
 
-register_style(SketchParams, draw=draw, neighbourhood=lambda params: 2)  # the traced picture's pairs
+register_style(SketchParams, draw=draw, neighbourhood=lambda params: 2,  # the traced picture's pairs
+               kept_rows_only=True)
