@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..colour import srgb_decode, srgb_encode
+from ..colour import srgb_decode
 from . import neighbours as nb
 
 
@@ -99,10 +99,9 @@ def traced_changes(work, plain, *, threshold: float) -> dict | None:
     drawn = np.ascontiguousarray(work.passes.foreground).reshape(-1)
     surface = shading.surface
     planes = [np.ascontiguousarray(surface[..., c]).reshape(-1) for c in range(3)]
-    levels = toon.band_levels(plain.layers)
     limit = np.float32(threshold) ** 2
     # surfaces within [0, 1] are drawn at their band's level unclipped (else compare them exactly)
-    within = all(toon._within_unit(plane) for plane in planes)
+    within = all(toon.within_unit(plane) for plane in planes)
     tolerance = np.float32(srgb_decode(np.float32(max(threshold - 1e-4, 0.0) / math.sqrt(3))) if within else 0)
     found = {}
     for axis in nb.AXES:
@@ -125,7 +124,7 @@ def traced_changes(work, plain, *, threshold: float) -> dict | None:
     pairs = {}
     for axis, index in found.items():
         step = width if axis == 0 else 1
-        first, second = (_colours_at(pixels, planes, bands, drawn, levels) for pixels in (index, index + step))
+        first, second = (_colours_at(pixels, planes, bands, drawn, plain.layers) for pixels in (index, index + step))
         distance = sum((b - a) ** 2 for a, b in zip(first, second))
         change = distance > limit
         first_darker = (first[0] + first[1] + first[2]) <= (second[0] + second[1] + second[2])
@@ -140,23 +139,12 @@ def traced_changes(work, plain, *, threshold: float) -> dict | None:
     return pairs
 
 
-def _colours_at(pixels, planes, bands, drawn, levels):
+def _colours_at(pixels, planes, bands, drawn, layers):
     """(r, g, b) display colours of plain toon at flat ``pixels``: band_colour's, white off the foreground."""
-    base = [plane[pixels] for plane in planes]
-    factor = levels[bands[pixels]]
-    brightest = np.fmax(np.fmax(base[0], base[1]), base[2])
-    with np.errstate(divide="ignore"):  # a black base: no limit (as band_colour)
-        np.fmin(factor, np.float32(1) / brightest, out=factor)
-    inside = drawn[pixels]
-    colours = []
-    for channel in base:
-        lit = channel * factor
-        np.fmin(lit, np.float32(1), out=lit)
-        np.fmax(lit, np.float32(0), out=lit)
-        encoded = srgb_encode(lit)
-        encoded[~inside] = 1  # the background is white paper
-        colours.append(encoded)
-    return colours
+    base = np.moveaxis(np.stack([plane[pixels] for plane in planes]), 0, -1)  # (n, 3), channel by channel
+    colours = toon.band_colour(base, bands[pixels], layers=layers, scale="light")
+    colours[~drawn[pixels]] = 1  # the background is white paper
+    return [colours[:, c] for c in range(3)]
 
 
 # The sketch style's entry in the style table (see toon_core/styles/stylize.py).

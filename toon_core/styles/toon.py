@@ -98,8 +98,8 @@ def band_colour(
         raise ValueError(f"scale must be 'light' or 'intensity', got {scale!r}")
     # a base within [0, 1] times a light level within [0, 1] can neither clip nor leave [0, 1]
     # (the usual case: albedo without emission); NaN fails these tests and takes the safe way
-    within_unit = scale == "light" and _within_unit(base) and _within_unit(factor)
-    if not within_unit:
+    unclipped = scale == "light" and within_unit(base) and within_unit(factor)
+    if not unclipped:
         brightest = np.fmax(base[..., 0], base[..., 1])
         np.fmax(brightest, base[..., 2], out=brightest)
         # the top band of a saturated colour: the largest channel at 1, the hue kept
@@ -108,14 +108,14 @@ def band_colour(
     channel, work = np.empty_like(factor), np.empty_like(factor)  # reused for every channel
     for c in range(3):
         np.multiply(base[..., c], factor, out=channel)
-        if not within_unit:
+        if not unclipped:
             np.fmin(channel, np.float32(1), out=channel)  # rounding only (fmin, fmax: NaN becomes 1)
             np.fmax(channel, np.float32(0), out=channel)
         encode_in_place(channel, work, out=out[..., c])
     return out
 
 
-def _within_unit(image: np.ndarray) -> bool:
+def within_unit(image: np.ndarray) -> bool:
     """Whether every value of ``image`` lies in [0, 1] (False if any is NaN)."""
     if image.size == 0:
         return True
