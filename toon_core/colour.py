@@ -66,13 +66,11 @@ _POWER_AT_LINEAR_END = _power_part(np.array([_LINEAR_END]))[0]
 """power(t), computed as the encoding computes it: so 0 encodes to exactly 0."""
 
 
-def encode_in_place(x: np.ndarray, work: np.ndarray, spare: np.ndarray | None = None, *,
-                    out: np.ndarray | None = None) -> np.ndarray:
+def encode_in_place(x: np.ndarray, work: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """:func:`srgb_encode` of ``x`` (already in [0, 1], contiguous), reusing ``x`` and ``work``.
 
     For loops over channels that want no new full-size arrays: ``x`` is overwritten
-    with the result, which is returned (or copied into ``out``).  ``spare`` is
-    accepted for older callers and not used.
+    with the result, which is returned (or copied into ``out``).
 
     Both pieces of the curve at once, without a mask: with t = 0.0031308, where
     the pieces meet (to 3e-8), encode(x) = power(max(x, t)) - power(t) + 12.92 min(x, t).

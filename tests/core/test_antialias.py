@@ -172,15 +172,16 @@ def test_the_white_background_blends_with_the_silhouette_coverage():
     np.testing.assert_allclose(rgb, body * passes.alpha + 1 - passes.alpha, atol=1e-5)
 
 
-def test_silhouette_positions_at_the_crossings_equal_the_whole_pair_images():
-    from toon_core.styles.antialias import silhouette_positions, silhouette_positions_at
+def test_silhouette_positions_follow_the_alpha_of_both_pixels_of_a_pair():
+    from toon_core.styles.antialias import silhouette_positions_at
 
-    rng = np.random.default_rng(5)
-    foreground = rng.random((30, 41)) > 0.4
-    alpha = np.where(foreground, rng.uniform(0.5, 1.2, foreground.shape), rng.uniform(-0.1, 0.5, foreground.shape))
-    alpha = alpha.astype(np.float32)
-    whole = silhouette_positions(foreground, np.clip(alpha, 0, 1))
+    foreground = np.zeros((3, 6), bool)
+    foreground[:, :3] = True  # the foreground on the left; the pairs (y, 2)-(y, 3) cross the silhouette
+    alpha = np.where(foreground, np.float32(1), np.float32(0)).astype(np.float32)
+    alpha[:, 3] = 0.3  # the background pixel 30 % covered: the edge 0.8 px from the foreground's centre
     at = silhouette_positions_at(foreground, alpha)
-    for axis, image in whole.items():
-        flat = np.arange(image.size)
-        np.testing.assert_array_equal(at(axis, flat), image.reshape(-1))
+    across = np.array([2, 7, 12])  # flat pair indices along axis 1 of the pairs (y, 2)-(y, 3), 5 pairs a row
+    np.testing.assert_allclose(at(1, across), 0.3, atol=1e-6)  # 0.3 px past the midpoint, towards the second
+    np.testing.assert_array_equal(at(1, np.array([0, 3, 4])), 0)  # pairs inside or outside: no offset
+    flipped = silhouette_positions_at(foreground[:, ::-1].copy(), alpha[:, ::-1].copy())
+    np.testing.assert_allclose(flipped(1, np.array([2, 7, 12])), -0.3, atol=1e-6)  # the second pixel is the foreground

@@ -40,7 +40,7 @@ def reach(width: float) -> int:
 
 
 def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre: str = "edge",
-                  smooth: bool = True, positions: dict | None = None) -> np.ndarray:
+                  smooth: bool = True, positions=None) -> np.ndarray:
     """(H, W) float32 distance in pixels from each pixel centre to the line; inf beyond ``within``.
 
     Parameters
@@ -55,11 +55,10 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
     smooth : straighten the staircase of whole-pixel crossings first (see
         :func:`_smooth`); the result then depends on crossings up to
         ``SMOOTHING_REACH`` pixels away.
-    positions : optional ``{axis: pair image}``, where each crossing lies, in
-        pixels from the pair's midpoint towards its second pixel (e.g. from
-        :func:`silhouette_positions`), or a function ``(axis, flat pair indices) ->
-        those offsets`` (:func:`silhouette_positions_at`); ``centre``'s shift
-        towards the mark is added.
+    positions : optional function ``(axis, flat pair indices) -> offsets``, where
+        each crossing lies, in pixels from the pair's midpoint towards its second
+        pixel (:func:`silhouette_positions_at`); ``centre``'s shift towards the
+        mark is added.
     """
     distance = np.full(shape, np.inf, np.float32)
     _scatter(distance, _distance_groups(shape, pairs, within=within, centre=centre, smooth=smooth,
@@ -77,8 +76,7 @@ def _crossings(shape, pairs, centre, positions):
         i, j = np.divmod(flat, mark_a.shape[1])
         t = (mark_b.reshape(-1)[flat].astype(np.float32) - mark_a.reshape(-1)[flat].astype(np.float32)) * toward
         if positions is not None:
-            at = positions(axis, flat) if callable(positions) else positions[axis].reshape(-1)[flat]
-            t += np.clip(at, np.float32(-0.5), np.float32(0.5))
+            t += np.clip(positions(axis, flat), np.float32(-0.5), np.float32(0.5))
         axes.append(np.full(i.size, axis, np.int8))
         rows.append(i)
         cols.append(j)
@@ -114,14 +112,6 @@ def _cells(shape, axis, rows, cols):
     side_crossing = np.full((cells.size, 4), -1, np.int64)
     side_crossing[inverse, side[ok]] = crossing[ok]
     return cells // (width - 1), cells % (width - 1), side_crossing
-
-
-def _distances(shape, pairs, *, within, centre, smooth, positions):
-    """Flat pixel indices and their distances to the line (several per pixel; take the least)."""
-    groups = _distance_groups(shape, pairs, within=within, centre=centre, smooth=smooth, positions=positions)
-    if not groups:
-        return np.zeros(0, np.int64), np.zeros(0, np.float32)
-    return np.concatenate([g[0] for g in groups]), np.concatenate([g[1] for g in groups])
 
 
 def _scatter(target: np.ndarray, groups, combine) -> None:
@@ -290,7 +280,7 @@ def coverage_of_distance(distance: np.ndarray, width: float) -> np.ndarray:
 
 
 def line_coverage(shape: tuple[int, int], pairs: dict, width: float, *, centre: str = "edge",
-                  positions: dict | None = None) -> np.ndarray:
+                  positions=None) -> np.ndarray:
     """(H, W) float32 coverage in [0, 1] of the line the marked pairs cross, ``width`` pixels wide."""
     groups = _distance_groups(shape, pairs, within=width / 2 + 0.5, centre=centre, smooth=True, positions=positions)
     cover = np.zeros(shape, np.float32)
@@ -325,30 +315,16 @@ def foreground_coverage(foreground: np.ndarray) -> np.ndarray:
     return cover
 
 
-def silhouette_positions(foreground: np.ndarray, alpha: np.ndarray) -> dict:
-    """Where the silhouette crosses each foreground/background pair, from the alpha pass's coverage.
+def silhouette_positions_at(foreground: np.ndarray, alpha: np.ndarray):
+    """Where the silhouette crosses foreground/background pairs, from the alpha pass's coverage:
+    a function of (axis, flat pair indices) -> offsets, for :func:`edge_distance`'s ``positions``.
 
     For an edge across the pair at distance ``u`` (in pixels, from the foreground
     pixel's centre towards the background one), box-filtered coverage gives
     ``alpha_fg + alpha_bg = u + 0.5``; so ``u = alpha_fg + alpha_bg - 0.5``,
-    clipped to [0, 1].  Returns ``{axis: pair image}`` for :func:`edge_distance`'s
-    ``positions`` (pixels from the midpoint towards the second pixel; 0 elsewhere).
-    """
-    out = {}
-    for axis in nb.AXES:
-        fg_a = nb.first(foreground, axis)
-        u = np.clip(nb.first(alpha, axis) + nb.second(alpha, axis) - np.float32(0.5), 0, 1) - np.float32(0.5)
-        toward_second = np.where(fg_a, u, -u)  # from the midpoint, towards the background pixel when it is second
-        toward_second[fg_a == nb.second(foreground, axis)] = 0
-        out[axis] = toward_second.astype(np.float32, copy=False)
-    return out
-
-
-def silhouette_positions_at(foreground: np.ndarray, alpha: np.ndarray):
-    """:func:`silhouette_positions` as a function of (axis, flat pair indices), computed at those pairs only.
-
-    The lines' crossings are few: this reads the alpha pass at their pixels
-    instead of building two whole pair images.
+    clipped to [0, 1].  The offsets are from the pair's midpoint towards its
+    second pixel, 0 for pairs not across the silhouette.  Computed at the asked
+    pairs only: a line's crossings are few.
     """
     width = foreground.shape[1]
     fg, cover = foreground.reshape(-1), alpha.reshape(-1)

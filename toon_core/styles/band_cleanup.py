@@ -60,30 +60,23 @@ def majority_bands(bands: np.ndarray, drawable: np.ndarray, *, passes: int = 2) 
 
 def _box_sum(values: np.ndarray) -> np.ndarray:
     """3x3 sums (over the pixels inside the image), in the dtype of ``values``."""
-    rows = values.copy()
-    rows[:, 1:] += values[:, :-1]
-    rows[:, :-1] += values[:, 1:]
-    out = rows.copy()
-    out[1:] += rows[:-1]
-    out[:-1] += rows[1:]
-    return out
+    return _box(values, np.add)
 
 
 def _box_min(values: np.ndarray) -> np.ndarray:
-    rows = values.copy()
-    np.minimum(rows[:, 1:], values[:, :-1], out=rows[:, 1:])
-    np.minimum(rows[:, :-1], values[:, 1:], out=rows[:, :-1])
-    out = rows.copy()
-    np.minimum(out[1:], rows[:-1], out=out[1:])
-    np.minimum(out[:-1], rows[1:], out=out[:-1])
-    return out
+    return _box(values, np.minimum)
 
 
 def _box_max(values: np.ndarray) -> np.ndarray:
+    return _box(values, np.maximum)
+
+
+def _box(values: np.ndarray, combine) -> np.ndarray:
+    """``combine`` (a binary ufunc) over each 3x3 window inside the image: rows, then columns."""
     rows = values.copy()
-    np.maximum(rows[:, 1:], values[:, :-1], out=rows[:, 1:])
-    np.maximum(rows[:, :-1], values[:, 1:], out=rows[:, :-1])
+    combine(rows[:, 1:], values[:, :-1], out=rows[:, 1:])
+    combine(rows[:, :-1], values[:, 1:], out=rows[:, :-1])
     out = rows.copy()
-    np.maximum(out[1:], rows[:-1], out=out[1:])
-    np.maximum(out[:-1], rows[1:], out=out[:-1])
+    combine(out[1:], rows[:-1], out=out[1:])
+    combine(out[:-1], rows[1:], out=out[:-1])
     return out
