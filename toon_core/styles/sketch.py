@@ -188,5 +188,6 @@ def draw(work, params: SketchParams, out: np.ndarray) -> None:
     compose.ink_on_paper(out[kept], ink[kept], transparent=params.transparent)
 
 
-register_style(SketchParams, draw=draw, neighbourhood=lambda params: 2,  # the traced picture's pairs
+# beyond its ink's lines: the traced bands' cleanup votes (and a row more), and the traced picture's pairs
+register_style(SketchParams, draw=draw, neighbourhood=lambda params: params.band_cleanup + 1 + 2,
                kept_rows_only=True)

@@ -156,13 +156,12 @@ def line_rows(params: StyleParams) -> int:
 
 
 def shared_rows(params: StyleParams) -> int:
-    """How far (in rows) the shared work looks for a style: band cleanup, lines and their width.
+    """How far (in rows) the shared work of a strip looks for a style: the coverage of lines it
+    inks itself (``work.ink``), their width and their smoothing.
 
-    (The light smoothing, and inner lines with hysteresis, which depend on whole
-    lines, are computed once on the whole foreground box: stylize_many hands
-    each strip its rows.)"""
-    band_rows = getattr(params, "band_cleanup", -1) + 1  # toon's bands: the votes, then their edges' gradients
-    return band_rows + line_rows(params)
+    (The light smoothing, and the outer and inner lines, are computed once on the
+    whole foreground box: stylize_many hands each strip its rows.)"""
+    return line_rows(params)
 
 
 def _has_coverage(alpha: np.ndarray | None) -> bool:
