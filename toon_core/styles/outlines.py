@@ -70,38 +70,38 @@ def outer_line_pairs(
     changes = {axis: [] for axis in nb.AXES}
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for low, high, end in _row_blocks(height, width):
-            values = np.float32(1) / depth[low:end] if relative else depth[low:end]
+            block = depth[low:end]
+            values = np.float32(1) / block if relative else _flat_block(block)
+            values = values.reshape(-1)
             scaled = values * t if relative else None
-            fg = foreground[low:end]
-            for axis in nb.AXES:
-                rows = high - low if axis == 1 else end - low - 1  # pair rows of this block
-                if rows <= 0:
+            fg = _flat_block(foreground[low:end])
+            blocks = [_flat_block(ids[low:end]) for ids in identities]
+            for axis in nb.AXES:  # on the flat block: column slices of 2-D arrays run at half speed
+                n, step = _flat_pairs(high - low, end - low, width, axis)
+                if n <= 0:
                     continue
                 offset = low * (width - axis)  # first flat pair index of the block
-                v, f = values[:rows + 1 - axis], fg[:rows + 1 - axis]
-                both = nb.first(f, axis) & nb.second(f, axis)
-                size = nb.second(v, axis) - nb.first(v, axis)
+                both = fg[:n] & fg[step:n + step]
+                size = values[step:n + step] - values[:n]
                 np.abs(size, out=size)
                 if relative:  # threshold x the smaller inverse depth of the pair
-                    sc = scaled[:rows + 1 - axis]
-                    limit = np.minimum(nb.first(sc, axis), nb.second(sc, axis))
+                    limit = np.minimum(scaled[:n], scaled[step:n + step])
                     candidate = size > limit
                 else:
                     candidate = size > t
                 candidate &= both
-                candidates[axis].append(np.flatnonzero(candidate) + offset)
-                for ids in identities:
-                    block = ids[low:end][:rows + 1 - axis]
-                    changed = nb.first(block, axis) != nb.second(block, axis)
+                candidates[axis].append(_pair_indices(candidate, axis, width, offset))
+                for ids in blocks:
+                    changed = ids[:n] != ids[step:n + step]
                     changed &= both
-                    changes[axis].append(np.flatnonzero(changed) + offset)
+                    changes[axis].append(_pair_indices(changed, axis, width, offset))
         pairs = {}
         for axis in nb.AXES:
             flat = np.concatenate(candidates[axis]) if candidates[axis] else np.zeros(0, np.intp)
             flat = flat[_unexplained_at(depth, foreground, axis, flat, relative) > _limit_at(
                 depth, axis, flat, t, relative)]
             if identities and changes[axis]:
-                flat = np.union1d(flat, np.concatenate(changes[axis]))
+                flat = _union(flat, np.concatenate(changes[axis]))
             fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
             near_a = np.greater(fg_a, fg_b)  # silhouettes: the foreground pixel of the pair
             near_b = np.greater(fg_b, fg_a)
@@ -125,6 +125,46 @@ def _row_blocks(height: int, width: int):
     for low in range(0, height, step):
         high = min(low + step, height)
         yield low, high, min(high + 1, height)
+
+
+def _flat_block(block: np.ndarray) -> np.ndarray:
+    """A block of rows as one flat contiguous array (a view when its rows are contiguous)."""
+    return np.ascontiguousarray(block).reshape(-1)
+
+
+def _flat_pairs(rows: int, block_rows: int, width: int, axis: int) -> tuple[int, int]:
+    """(n, step): the pairs of a flat block (``block_rows`` rows, ``width`` wide) whose first
+    pixels lie in its first ``rows`` rows are entries i < n, pixel i and pixel i + step; along
+    axis 1, entries at the end of a row pair it with the next row's first pixel (no pair)."""
+    if axis == 1:
+        return rows * width - 1, 1
+    return min(rows, block_rows - 1) * width, width
+
+
+def _pair_indices(candidate: np.ndarray, axis: int, width: int, offset: int) -> np.ndarray:
+    """Flat pair indices (into the pair image along ``axis``, plus ``offset``) of the True
+    entries of ``candidate`` over the pairs of a flat block (see :func:`_flat_pairs`);
+    entries across the end of a row are cleared in place first."""
+    if axis == 1:
+        candidate[width - 1::width] = False
+        index = np.flatnonzero(candidate)
+        index -= index // width
+    else:
+        index = np.flatnonzero(candidate)
+    index += offset
+    return index
+
+
+def _union(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """The sorted distinct values of two integer arrays (``np.union1d``, without its overhead)."""
+    values = np.concatenate([first, second])
+    values.sort()
+    if values.size < 2:
+        return values
+    distinct = np.empty(values.size, bool)
+    distinct[0] = True
+    np.not_equal(values[1:], values[:-1], out=distinct[1:])
+    return values[distinct]
 
 
 def _pair_cells(flat: np.ndarray, axis: int, width: int):
@@ -217,20 +257,19 @@ def inner_line_pairs(
     widest = np.float32(continue_threshold if hysteresis else threshold)
     turning = {axis: [] for axis in nb.AXES}
     for low, high, end in _row_blocks(height, width):  # blocks of rows: temporaries stay in cache
-        planes = [np.ascontiguousarray(normal[low:end, :, c]) for c in range(3)]
-        fg = foreground[low:end]
-        for axis in nb.AXES:
-            rows = high - low if axis == 1 else end - low - 1  # pair rows of this block
-            if rows <= 0:
+        planes = [_flat_block(normal[low:end, :, c]) for c in range(3)]
+        fg = _flat_block(foreground[low:end])
+        for axis in nb.AXES:  # on the flat block: column slices of 2-D arrays run at half speed
+            n, step = _flat_pairs(high - low, end - low, width, axis)
+            if n <= 0:
                 continue
-            n = rows + 1 - axis
-            dot = nb.first(planes[0][:n], axis) * nb.second(planes[0][:n], axis)
-            dot += nb.first(planes[1][:n], axis) * nb.second(planes[1][:n], axis)
-            dot += nb.first(planes[2][:n], axis) * nb.second(planes[2][:n], axis)
+            dot = planes[0][:n] * planes[0][step:n + step]
+            dot += planes[1][:n] * planes[1][step:n + step]
+            dot += planes[2][:n] * planes[2][step:n + step]
             candidate = dot < widest  # few: the pairs that turn (a line needs both in the foreground)
-            candidate &= nb.first(fg[:n], axis)
-            candidate &= nb.second(fg[:n], axis)
-            turning[axis].append(np.flatnonzero(candidate) + low * (width - axis))
+            candidate &= fg[:n]
+            candidate &= fg[step:n + step]
+            turning[axis].append(_pair_indices(candidate, axis, width, low * (width - axis)))
     found = {}  # axis -> (flat pair indices of the candidates, whether they start a line)
     for axis in nb.AXES:
         flat = np.concatenate(turning[axis]) if turning[axis] else np.zeros(0, np.intp)
