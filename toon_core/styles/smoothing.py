@@ -205,6 +205,16 @@ def linked_box_mean(values: np.ndarray, weights: list[np.ndarray], count: np.nda
     return total
 
 
+BLOCK_PIXELS = 1 << 17
+"""Pixels per block of rows that :func:`smooth_light` works through best (its temporaries stay in L2)."""
+
+
+def block_rows_for(width: int) -> int:
+    """Rows per block for ``smooth_light``'s ``block_rows`` on pictures ``width`` pixels wide:
+    about :data:`BLOCK_PIXELS` pixels (1080p: 68 rows; fewer rows repeat more of the box's reach)."""
+    return max(16, BLOCK_PIXELS // max(width, 1))
+
+
 _MARGIN = 2
 """Pixels of background kept around the foreground's bounding box (the links' tests read 2 a side)."""
 

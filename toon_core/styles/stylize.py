@@ -66,6 +66,7 @@ from .neighbours import mark_pairs, widen
 from .outlines import inner_line_pairs, outer_line_pairs, weak_threshold
 from .params import StyleParams, preset
 from .registry import style_entry
+from .smoothing import block_rows_for
 
 
 def stylize(passes: Passes, style: str | StyleParams = "toon", **overrides: Any) -> np.ndarray:
@@ -274,7 +275,8 @@ class SharedWork:
         if self.line_work is not self:
             low, high = self._line_rows
             return self._get(key, lambda: self.line_work.shading(params).rows(slice(low, high)))
-        return self._get(key, lambda: shade(self.passes, mode, light_smoothing=smoothing, block_rows=STRIP_ROWS))
+        return self._get(key, lambda: shade(self.passes, mode, light_smoothing=smoothing,
+                                            block_rows=block_rows_for(self.passes.shape[1])))
 
     def antialiased(self, params: StyleParams) -> bool:
         """Whether the style's lines carry fractional coverage (not in the debug view)."""
