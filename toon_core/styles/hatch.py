@@ -190,18 +190,18 @@ ROUNDING = np.float32(1.5 * 2 ** 23)
 """Added to a float32 below 2^22 in size, rounds it to a whole number (round half to even, as np.rint)."""
 
 
-def _strokes(phase: np.ndarray, period, coverage: np.ndarray, thinning: np.ndarray | None = None,
-             inverse_footprint=None) -> np.ndarray:
+def _strokes(phase: np.ndarray, reach, coverage: np.ndarray, thinning: np.ndarray | None = None) -> np.ndarray:
     """Ink of strokes at the whole values of ``phase`` (1-D float32, overwritten); see :func:`stroke_ink`.
 
-    ``thinning`` = 1 - odd_weight.  Each pixel sees only its nearest stroke (coverages
-    stay below half a period): its distance is |phase - rint(phase)| periods, and its
-    width ``(1 - q) w`` for an odd stroke, ``(1 + q) w`` for an even one (``w`` =
-    coverage x period): the parity of rint(phase) sets the sign bit of q.
-    The pixel, a box of width ``F`` across the stroke (``1 / inverse_footprint``;
-    |cos| + |sin| of the stroke's normal: the square pixel's extent that way), overlaps
-    the stroke by ``clip((width/2 - distance) / F + 1/2, 0, min(width / F, 1))``: each
-    stroke's total ink is its width wherever it falls between pixel centres.
+    ``reach`` = P / F (scalar or per pixel): the on-screen period P (px) over the pixel's
+    extent F across the strokes (px; |cos| + |sin| of the strokes' normal, 1 to sqrt 2,
+    the square pixel's width that way); ``thinning`` = 1 - odd_weight.  Each pixel sees
+    only its nearest stroke (coverages stay below half a period): its distance is
+    d = |phase - rint(phase)| periods, and its width h = (1 - q) c periods for an odd
+    stroke, (1 + q) c for an even one (c the coverage): the parity of rint(phase) sets
+    the sign bit of q.  The pixel, a box F px wide, overlaps the stroke by
+    ``clip((h / 2 - d) P / F + 1/2, 0, min(h P / F, 1))``: each stroke's total ink is its
+    width wherever it falls between pixel centres.
     """
     if thinning is None:
         nearest = np.rint(phase)
@@ -212,22 +212,22 @@ def _strokes(phase: np.ndarray, period, coverage: np.ndarray, thinning: np.ndarr
         shifted = np.add(phase, ROUNDING)
         parity = np.left_shift(shifted.view(np.int32), np.int32(31))
         nearest = np.subtract(shifted, ROUNDING, out=shifted)
-    phase -= nearest
-    np.abs(phase, out=phase)
-    distance = np.multiply(phase, period, out=phase)
-    width = np.multiply(coverage, period)
+    distance = np.subtract(phase, nearest, out=phase)
+    np.abs(distance, out=distance)
     if thinning is not None:
-        signed = np.bitwise_xor(thinning.view(np.int32), parity, out=parity).view(np.float32)
-        signed += np.float32(1)
-        width *= signed
+        width = np.bitwise_xor(thinning.view(np.int32), parity, out=parity).view(np.float32)
+        width += np.float32(1)
+        width *= coverage
+    else:
+        width = np.array(coverage, np.float32)
     ink = np.multiply(width, np.float32(0.5), out=nearest)
     ink -= distance
-    if inverse_footprint is not None:
-        ink *= inverse_footprint
-        width *= inverse_footprint
+    ink *= reach
     ink += np.float32(0.5)
-    np.maximum(ink, np.float32(0), out=ink)
-    np.minimum(width, np.float32(1), out=width)
+    width *= reach
+    # min(max(ink, 0), min(width, 1)) in two passes (np.clip with an array bound, and np.minimum
+    # or np.maximum with a scalar, run 2-4 times slower than one with two arrays)
+    np.clip(ink, np.float32(0), np.float32(1), out=ink)
     return np.minimum(ink, width, out=ink)
 
 
@@ -253,7 +253,7 @@ def stroke_ink(
     period = period if np.isscalar(period) else np.asarray(period, np.float32).reshape(-1)
     thinning = None if odd_weight is None else np.subtract(
         np.float32(1), np.asarray(odd_weight, np.float32)).reshape(-1)
-    return _strokes(phase, period, coverage, thinning).reshape(shape)
+    return _strokes(phase, period, coverage, thinning).reshape(shape)  # a pixel as wide as a pixel: reach = period
 
 
 def screen_phase(shape: tuple[int, int], angle: float, spacing: float, *, origin=(0, 0)) -> np.ndarray:
@@ -276,26 +276,35 @@ def _one_sided_steps(z: np.ndarray, out_cols: np.ndarray, out_rows: np.ndarray) 
     """Per-pixel depth step to a neighbour, along columns and rows: of the two one-sided steps, the smaller.
 
     Across a depth jump the other side is taken, so a surface never borrows its
-    neighbour's slope (one-sided at the borders).  Written into ``out_cols`` and ``out_rows``.
+    neighbour's slope (one-sided at the borders).  Written into ``out_cols`` and ``out_rows``
+    (contiguous, like ``z``).  Worked on the flat arrays (2-D column slices run at half speed):
+    along columns the steps across the end of a row are garbage, and the first and last
+    column are then set one-sided.
     """
-    for out, axis in ((out_cols, 1), (out_rows, 0)):
-        if z.shape[axis] < 2:
-            out[...] = 0
+    height, width = z.shape
+    flat = np.ascontiguousarray(z).reshape(-1)
+    for out, step, count in ((out_cols, 1, width), (out_rows, width, height)):
+        target = out.reshape(-1)
+        if count < 2:
+            target[...] = 0
             continue
-        step = np.diff(z, axis=axis)
-        size = np.abs(step)
-        if axis == 1:
-            first, last, inner = out[:, :1], out[:, -1:], out[:, 1:-1]
-            head, tail, forward, backward = step[:, :1], step[:, -1:], step[:, 1:], step[:, :-1]
-            smaller = np.less(size[:, 1:], size[:, :-1])
-        else:
-            first, last, inner = out[:1], out[-1:], out[1:-1]
-            head, tail, forward, backward = step[:1], step[-1:], step[1:], step[:-1]
-            smaller = np.less(size[1:], size[:-1])
-        first[...] = head
-        last[...] = tail
-        np.copyto(inner, backward)
-        np.copyto(inner, forward, where=smaller)  # (faster here than a select or a product by the mask)
+        steps = np.subtract(flat[step:], flat[:-step])  # steps[i]: from pixel i to i + step
+        backward, forward = steps[:-step], steps[step:]  # either side of pixel i + step
+        # of f and b the one smaller in size, without a mask (which side is smaller is noise on a
+        # smooth surface, and a select by a noisy mask runs ten times slower than arithmetic):
+        # (f + b) / 2 - copysign(|f - b|, f + b) / 2
+        inner = np.add(forward, backward, out=target[step:-step])
+        spread = np.subtract(forward, backward)
+        bits = spread.view(np.int32)  # copysign(|f - b|, f + b) on the bits (np.copysign is slow)
+        np.bitwise_and(bits, np.int32(0x7FFFFFFF), out=bits)
+        bits |= np.bitwise_and(inner.view(np.int32), np.int32(-0x80000000))
+        inner -= spread
+        inner *= np.float32(0.5)
+        target[:step] = steps[:step]
+        target[-step:] = steps[-step:]
+        if step == 1:  # the first and last pixel of every row: the step inside the row
+            out[:, 0] = z[:, 1] - z[:, 0]
+            out[:, -1] = z[:, -1] - z[:, -2]
 
 
 FRAME_AXES = ((1, 2), (0, 2), (0, 1))
@@ -505,7 +514,7 @@ def _constant_or(values: np.ndarray):
 
 
 def level_of_detail(scaled_gradient: np.ndarray, spacing: float):
-    """(scale, period, thinning) per pixel from ``spacing`` x a stroke coordinate's screen gradient (units/px).
+    """(scale, thinning) per pixel from ``spacing`` x a stroke coordinate's screen gradient (units/px).
 
     Fine strokes are ``1 / scale`` scene units apart (a power of two), chosen so that
     their on-screen ``period`` (px) lies in (spacing / 2, spacing]; every other one
@@ -518,8 +527,8 @@ def level_of_detail(scaled_gradient: np.ndarray, spacing: float):
     weight, never their spacing.
 
     spacing x gradient = m x 2^e with m in [0.5, 1) (``np.frexp``), read from the
-    float32 bits: scale = 2^(1 - e) (biased exponent 254 - (e + 126)), period
-    spacing / (2 m), q = 2 m - 1.  ``scaled_gradient`` is overwritten.  A zero
+    float32 bits: scale = 2^(1 - e) (biased exponent 254 - (e + 126)), so the
+    period is spacing / (2 m), and q = 2 m - 1.  ``scaled_gradient`` is overwritten.  A zero
     gradient draws the finest level (scale 2, m = 0.5), as frexp(0) would.
     """
     mantissa = scaled_gradient
@@ -532,10 +541,9 @@ def level_of_detail(scaled_gradient: np.ndarray, spacing: float):
     if flat is not None:
         scale[flat] = 2
         mantissa[flat] = 0.5
-    period = np.divide(np.float32(spacing / 2), mantissa)
     thinning = np.add(mantissa, mantissa, out=mantissa)
     thinning -= np.float32(1)
-    return scale, period, thinning
+    return scale, thinning
 
 
 def _anchored_ink(frame, angle: float, coverage: np.ndarray, spacing: float) -> np.ndarray:
@@ -552,15 +560,17 @@ def _anchored_ink(frame, angle: float, coverage: np.ndarray, spacing: float) -> 
     gradient = np.multiply(across, across)
     gradient += np.square(down)
     np.sqrt(gradient, out=gradient)
-    # the pixel's extent across the strokes, |cos| + |sin| of their normal on screen (1 to sqrt 2),
-    # as the filter's width: a stroke's ink then does not depend on where it falls between pixel centres
-    footprint = np.abs(across, out=across)
-    footprint += np.abs(down, out=down)
-    footprint += np.float32(1e-30)
-    inverse_footprint = np.divide(gradient, footprint, out=footprint)
-    scale, period, thinning = level_of_detail(np.multiply(gradient, np.float32(spacing), out=gradient), spacing)
+    # the pixel's extent across the strokes is F = (|across| + |down|) / gradient px (1 to sqrt 2),
+    # the filter's width: a stroke's ink then does not depend on where it falls between pixel centres
+    extent = np.abs(across, out=across)
+    extent += np.abs(down, out=down)
+    scale, thinning = level_of_detail(np.multiply(gradient, np.float32(spacing), out=gradient), spacing)
+    # the strokes' period P = 1 / (gradient x scale) px, so P / F = 1 / (scale (|across| + |down|))
+    extent *= scale
+    extent += np.float32(1e-30)
+    reach = np.divide(np.float32(1), extent, out=extent)
     phase *= scale
-    return _strokes(phase, period, coverage, thinning, inverse_footprint)
+    return _strokes(phase, reach, coverage, thinning)
 
 
 @functools.lru_cache(maxsize=64)
@@ -684,7 +694,7 @@ def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_thresho
                 phase = phase[part]
             normal = math.radians(angles[number] + 90.0)
             footprint = abs(math.cos(normal)) + abs(math.sin(normal))
-            return _strokes(phase, np.float32(spacing), coverage, inverse_footprint=np.float32(1 / footprint))
+            return _strokes(phase, np.float32(spacing / footprint), coverage)
         paper = np.subtract(np.float32(1), strokes(0, c1, ()))
         if second is not None:
             paper_2 = paper[second]
