@@ -409,8 +409,9 @@ class SurfaceFrame:
         along_x = np.greater(nx, ny)
         along_x &= ~along_z
         # u = sign(n_x) Y along X, -sign(n_y) X along Y, X along Z; v = Z, or sign(n_z) Y along Z
-        flip_u = np.where(along_x, np.less(planes[0], 0), np.greater(planes[1], 0))
-        flip_u &= ~along_z
+        flip_u = np.less(planes[0], 0)  # (bool logic: np.where runs ten times slower)
+        flip_u &= along_x
+        flip_u |= np.greater(planes[1], 0) & ~(along_x | along_z)
         flip_v = np.less(planes[2], 0)
         flip_v &= along_z
         return along_x, along_z, flip_u, flip_v
@@ -452,13 +453,14 @@ class SurfaceFrame:
             offsets = [c[rows][chosen] for c in self.full[1]]
         frame = []
         for pick, first, second in ((along_x, 1, 0), (along_z, 1, 2)):  # u: Y where along X, else X; v: Y where along Z, else Z
-            slope = _choose(pick, slopes[first], slopes[second])
-            offset = _choose(pick, offsets[first], offsets[second])
+            pick = _Pick(pick)
+            slope = pick.choose(slopes[first], slopes[second])
+            offset = pick.choose(offsets[first], offsets[second])
             coordinate = np.multiply(z, slope)
             coordinate += offset
             if self.separable:  # d/dcolumn = z_cols A + (z sax + sbx) R0, d/drow = z_rows A + (z say + sby) R1
-                r0 = _choose(pick, np.float32(r[0, first]), np.float32(r[0, second]))
-                r1 = _choose(pick, np.float32(r[1, first]), np.float32(r[1, second]))
+                r0 = pick.choose(np.float32(r[0, first]), np.float32(r[0, second]))
+                r1 = pick.choose(np.float32(r[1, first]), np.float32(r[1, second]))
                 cols = np.multiply(z_cols, slope)
                 cols += across * r0
                 rws = np.multiply(z_rows, slope)
@@ -466,8 +468,8 @@ class SurfaceFrame:
             else:
                 (axc, axr), (bxc, bxr), (ayc, ayr), (byc, byr) = ((s[0][rows][chosen], s[1][rows][chosen])
                                                                   for s in self.full_steps)
-                r0 = _choose(pick, np.float32(r[0, first]), np.float32(r[0, second]))
-                r1 = _choose(pick, np.float32(r[1, first]), np.float32(r[1, second]))
+                r0 = pick.choose(np.float32(r[0, first]), np.float32(r[0, second]))
+                r1 = pick.choose(np.float32(r[1, first]), np.float32(r[1, second]))
                 cols = z_cols * slope + (z * axc + bxc) * r0 + (z * ayc + byc) * r1
                 rws = z_rows * slope + (z * axr + bxr) * r0 + (z * ayr + byr) * r1
             frame.append((coordinate, cols, rws))
@@ -493,18 +495,31 @@ def _at(value, chosen):
     return value if np.isscalar(value) else value[chosen]
 
 
-def _choose(pick, when, otherwise):
-    """``when`` where ``pick`` else ``otherwise`` (scalars or 1-D arrays, not modified).
+class _Pick:
+    """Chooses, per pixel, ``when`` where a bool mask holds and ``otherwise`` elsewhere (1-D arrays or scalars).
 
-    Without a select where one side is never picked (a block of one kind of surface)
-    or both are the same scalar; a scalar then if the side is one.
+    Without any work where one side is never picked (a block of one kind of surface) or
+    both are the same scalar.  Otherwise ``otherwise + mask x (when - otherwise)``,
+    arithmetic on the mask as 0/1 (np.where runs ten times slower than a product): exact
+    where the mask is 0, within a rounding of ``when`` where it is 1.
     """
-    if np.isscalar(when) and np.isscalar(otherwise) and when == otherwise:
-        return np.float32(when)
-    picked = pick.any()
-    if not picked or pick.all():
-        return (when if picked else otherwise)
-    return np.where(pick, when, otherwise).astype(np.float32, copy=False)
+
+    def __init__(self, mask: np.ndarray):
+        picked = bool(mask.any())
+        self.side = None if picked and not mask.all() else picked  # True/False: one side everywhere
+        self.weight = mask.astype(np.float32) if self.side is None else None
+
+    def choose(self, when, otherwise):
+        if np.isscalar(when) and np.isscalar(otherwise) and when == otherwise:
+            return np.float32(when)
+        if self.side is not None:
+            return when if self.side else otherwise
+        if np.isscalar(when) and np.isscalar(otherwise):
+            chosen = np.multiply(self.weight, np.float32(when - otherwise))
+        else:
+            chosen = np.multiply(self.weight, np.subtract(when, otherwise, dtype=np.float32))
+        chosen += otherwise
+        return chosen
 
 
 def _constant_or(values: np.ndarray):
@@ -615,13 +630,13 @@ def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: 
         c3 = (one - first_3) * (one - second_3)
         np.divide(one - darkest, c3, out=c3)
         np.subtract(one, c3, out=c3)
-        np.maximum(c3, np.float32(0), out=c3)
+        np.clip(c3, np.float32(0), np.float32(1), out=c3)  # (>= 0; np.maximum with a scalar is slower)
         first_2[third] = first_3
         c2[third] = second_3
     else:
         third = None
     first[second] = first_2
-    np.maximum(c2, np.float32(0), out=c2)
+    np.clip(c2, np.float32(0), np.float32(1), out=c2)
     return first, c2, c3, second, third
 
 
@@ -753,28 +768,28 @@ def surface_frame(passes) -> SurfaceFrame | None:
                         foreground=passes.foreground)
 
 
-def draw(work, params: HatchParams, out: np.ndarray) -> None:
-    """The hatch style into the (h, w, 4) canvas ``out``: strokes and lines in ink on paper."""
-    # the strokes only on the rows the canvas keeps (and a margin: they read one row each side)
-    height = work.passes.shape[0]
-    kept = getattr(work, "kept_rows", None) or slice(0, height)
-    low, high = max(kept.start - 2, 0), min(kept.stop + 2, height)
-    intensity = tone(work.shading(params).rows(slice(low, high)), albedo_tone=params.albedo_tone)
-    passes = work.passes if (low, high) == (0, height) else work.passes.crop(slice(low, high), slice(None))
-    anchored = surface_frame(passes) if params.anchor == "surface" else None
-    strokes = hatch_ink(
-        intensity,
+def strokes(work, params: HatchParams) -> np.ndarray:
+    """(h, w) float32 ink of the hatching's strokes over ``work``'s passes (:func:`hatch_ink` as the style sets it)."""
+    passes = work.passes
+    return hatch_ink(
+        tone(work.shading(params), albedo_tone=params.albedo_tone),
         passes.foreground,
         spacing=params.spacing * params.line_width,
         angle=params.angle,
         white_threshold=params.white_threshold,
         cross_level_1=params.cross_level_1,
         cross_level_2=params.cross_level_2,
-        surface=anchored,
+        surface=surface_frame(passes) if params.anchor == "surface" else None,
         origin=getattr(passes, "origin", (0, 0)),
     )
-    ink = strokes[kept.start - low:kept.stop - low]  # the kept rows only, from here on (the rest unfinished)
-    out = out[kept]
+
+
+def draw(work, params: HatchParams, out: np.ndarray) -> None:
+    """The hatch style into the (h, w, 4) canvas ``out``: strokes and lines in ink on paper."""
+    height = work.passes.shape[0]
+    kept = getattr(work, "kept_rows", None) or slice(0, height)
+    # the strokes once per frame on the whole foreground box (no halo, no partial blocks per strip)
+    ink = work.per_frame(("hatch strokes", params), lambda whole: strokes(whole, params))[kept]
     layers = [work.lines(params)]
     if params.contours:
         layers.append(work.ink(pen_ink_pairs(
@@ -782,37 +797,59 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
             white_threshold=params.white_threshold, break_threshold=_PEN.break_threshold,
             curve=_PEN.curve,
         ), params))
-    for layer in layers:
-        np.maximum(ink, layer[kept], out=ink)
-    # each channel is base + coverage x step: RGB paper + (ink - paper) x coverage and alpha 1, or
-    # (transparent) the ink colour and alpha the coverage; channels alike are computed once
+    for number, layer in enumerate(layers):  # (the strokes are shared: the first union is a new array)
+        ink = np.maximum(ink, layer[kept], out=None if number == 0 else ink)
+    _paint(out[kept], ink, params)
+
+
+PAINT_ROWS_PIXELS = 16384
+"""Pixels per block of rows in :func:`_paint`: an RGBA block (256 kB) stays in cache while its channels are written."""
+
+
+def _paint(out: np.ndarray, ink: np.ndarray, params: HatchParams) -> None:
+    """(h, w, 4) ``out`` from the (h, w) ink coverage: ink on paper, or (transparent) ink over alpha.
+
+    Each channel is base + coverage x step: RGB paper + (ink - paper) x coverage and alpha 1,
+    or the ink colour and alpha the coverage; channels alike are computed once.  Written a
+    block of rows at a time through a small RGBA buffer, then copied whole: writing one
+    channel at a time straight into a large picture costs a pass over all of it per channel.
+    """
     ink_colour, paper_colour = params.ink_colour, params.paper_colour
     if params.transparent:
         base, step = (*ink_colour, 0.0), (0.0, 0.0, 0.0, 1.0)
     else:
         base, step = (*paper_colour, 1.0), (*(i - p for i, p in zip(ink_colour, paper_colour)), 0.0)
-    planes = {}
-    for c in range(4):
-        b, k = np.float32(base[c]), np.float32(step[c])
-        if k == 0:
-            out[..., c] = b
-            continue
-        if (b, k) not in planes:
-            plane = ink if k == 1 and b == 0 else np.multiply(ink, k)
-            if b != 0:
-                plane += b
-            planes[b, k] = plane
-        out[..., c] = planes[b, k]
+    height, width = ink.shape
+    rows = max(1, PAINT_ROWS_PIXELS // max(width, 1))
+    buffer = np.empty((min(rows, height), width, 4), np.float32)
+    for c in range(4):  # constant channels once
+        if np.float32(step[c]) == 0:
+            buffer[..., c] = np.float32(base[c])
+    for low in range(0, height, rows):
+        high = min(low + rows, height)
+        block, coverage = buffer[:high - low], ink[low:high]
+        planes = {}
+        for c in range(4):
+            b, k = np.float32(base[c]), np.float32(step[c])
+            if k == 0:
+                continue
+            if (b, k) not in planes:
+                plane = coverage if k == 1 and b == 0 else np.multiply(coverage, k)
+                if b != 0:
+                    plane += b
+                planes[b, k] = plane
+            block[..., c] = planes[b, k]
+        out[low:high] = block
 
 
 def halo(params: HatchParams) -> int:
-    """Rows a strip needs in all: the strokes' margin of two rows and the depth steps' one more (the
-    shading and the lines are computed on the whole foreground box).  The contours (the pen's pairs
-    of the shading) look as far as the shared work and two rows more."""
+    """Rows a strip needs beyond its own: none for the strokes and lines (computed once per frame on
+    the whole foreground box); the contours (the pen's pairs of the shading, per strip) look as far
+    as the shared work and two rows more."""
     if params.contours:
         from .stylize import shared_rows
         return shared_rows(params) + 2
-    return 4
+    return 0
 
 
 register_style(HatchParams, draw=draw, halo=halo, kept_rows_only=True)

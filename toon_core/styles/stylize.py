@@ -255,6 +255,15 @@ class SharedWork:
             return self._get(("rows of",) + key, lambda: _crop_pairs(compute(), low, high))
         return self._get(("rows of",) + key, lambda: compute()[low:high])
 
+    def per_frame(self, key: tuple, compute: "Callable[[SharedWork], np.ndarray]") -> np.ndarray:
+        """Our rows of ``compute(work)`` run once per frame on the work over the whole foreground box.
+
+        For a style's own per-pixel results that do not depend on the strip (computing
+        them once on the whole box saves each strip's halo and partial blocks).  Cached
+        under ``key`` (a tuple starting with a name of your own); the array returned is
+        shared: do not modify it."""
+        return self._windowed(key, lambda: self.line_work.cached(key, lambda: compute(self.line_work)))
+
     def cached(self, key: tuple, compute: Callable[[], Any]) -> Any:
         """``compute()``, once per ``key`` (a tuple starting with a name of your own)."""
         if key not in self._cache:
