@@ -179,3 +179,30 @@ def test_no_coloured_speckle_in_the_shadows(scene, band_source):
         raw = hue_of(srgb_decode(toon_core.stylize(passes, "toon", **{**options, "light_smoothing": 0})[..., :3]))
         if band_source == "lit_colour":  # the hue of the raw light speckles
             assert np.mean((np.abs(raw - truth).max(axis=-1) <= 0.1 * truth.max(axis=-1))[fg]) < 0.97
+
+
+@pytest.mark.parametrize("block_rows", [None, 16])
+def test_the_creases_collected_while_smoothing_are_the_turning_foreground_pairs_and_give_the_same_inner_lines(block_rows):
+    from toon_core.styles import neighbours as nb
+    from toon_core.styles.outlines import inner_line_pairs, weak_threshold
+    from toon_core.styles.smoothing import Creases
+
+    passes = sphere_on_floor(160, 96, noise_seed=3, textured=True)
+    weak = weak_threshold(0.8, 0.6)
+    creases = Creases(weak, passes.shape)
+    plain = smoothed(passes, 4, light=passes.light[..., 1], block_rows=block_rows)
+    collected = smoothed(passes, 4, light=passes.light[..., 1], block_rows=block_rows, creases=creases)
+    assert np.array_equal(plain, collected)  # collecting changes nothing in the light
+    fg = passes.foreground
+    for axis in nb.AXES:
+        dot = sum(nb.first(passes.normal[..., c], axis) * nb.second(passes.normal[..., c], axis) for c in range(3))
+        turning = np.flatnonzero((dot < np.float32(weak)) & nb.first(fg, axis) & nb.second(fg, axis))
+        assert turning.size > 20  # the sphere's silhouette on the floor turns
+        assert np.array_equal(creases.pairs()[axis], turning)
+    found = inner_line_pairs(passes.normal, fg, depth=passes.depth, threshold=0.8, continue_threshold=weak)
+    given = inner_line_pairs(passes.normal, fg, depth=passes.depth, threshold=0.8, continue_threshold=weak,
+                             candidates=creases.pairs())
+    for axis in nb.AXES:
+        assert found[axis][0].any() or found[axis][1].any()
+        for mark_found, mark_given in zip(found[axis], given[axis]):
+            assert np.array_equal(mark_found, mark_given)

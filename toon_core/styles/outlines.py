@@ -234,6 +234,7 @@ def inner_line_pairs(
     depth: np.ndarray | None = None,
     threshold: float = 0.8,
     continue_threshold: float | None = None,
+    candidates: dict[int, np.ndarray] | None = None,
 ) -> dict:
     """Pairs crossing an inner line: where neighbouring unit normals turn.
 
@@ -251,12 +252,18 @@ def inner_line_pairs(
         started one, however far.  None: no hysteresis.  With hysteresis the result at a
         pixel depends on the whole line through it: compute it on the whole
         picture (stylize_many does), not on strips.
+    candidates : optional ``{axis: flat indices into the pair image along axis}``, increasing,
+        known to hold every pair of foreground pixels whose normals' dot falls below the
+        widest threshold (``continue_threshold`` with hysteresis, else ``threshold``), e.g. from
+        the light smoothing's crease test (:class:`toon_core.styles.smoothing.Creases`):
+        then the normals are read at those pairs only.  The result is the same.
     """
     height, width = foreground.shape
     hysteresis = continue_threshold is not None and continue_threshold > threshold
     widest = np.float32(continue_threshold if hysteresis else threshold)
     turning = {axis: [] for axis in nb.AXES}
-    for low, high, end in _row_blocks(height, width):  # blocks of rows: temporaries stay in cache
+    blocks = _row_blocks(height, width) if candidates is None else ()  # (the candidates known: no search)
+    for low, high, end in blocks:  # blocks of rows: temporaries stay in cache
         planes = [_flat_block(normal[low:end, :, c]) for c in range(3)]
         fg = _flat_block(foreground[low:end])
         for axis in nb.AXES:  # on the flat block: column slices of 2-D arrays run at half speed
@@ -273,7 +280,14 @@ def inner_line_pairs(
     found = {}  # axis -> (flat pair indices of the candidates, whether they start a line)
     for axis in nb.AXES:
         flat = np.concatenate(turning[axis]) if turning[axis] else np.zeros(0, np.intp)
+        if candidates is not None:
+            flat = candidates[axis]
+            (ya, xa), (yb, xb) = _pair_cells(flat, axis, width)
+            flat = flat[foreground[ya, xa] & foreground[yb, xb]]
         dots = _dots_at(normal, *_pair_cells(flat, axis, width))
+        if candidates is not None:
+            turns = dots < widest
+            flat, dots = flat[turns], dots[turns]
         if hysteresis:
             keep = _turns_most_at(normal, foreground, axis, flat, dots)
             flat, dots = flat[keep], dots[keep]

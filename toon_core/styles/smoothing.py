@@ -93,7 +93,11 @@ class _Guides:
             self._spare = np.empty(self.fg.size, np.float32)
         return self._spare
 
-    def links(self, axis: int, guide: np.ndarray | None = None, shadow_ratio: float = SHADOW_RATIO) -> np.ndarray:
+    def links(self, axis: int, guide: np.ndarray | None = None, shadow_ratio: float = SHADOW_RATIO,
+              creases: "tuple[Creases, tuple[int, int], tuple[int, int]] | None" = None) -> np.ndarray:
+        """Flat links along ``axis`` (see :func:`connected_neighbours`); with ``creases``
+        (collector, (row, column) of these arrays in its picture, their rows it takes), the
+        foreground pairs whose normals' cosine is below ``collector.threshold`` go to it."""
         step = 1 if axis == 1 else self.width
         n = self.fg.size - step
         if not hasattr(self, "_work"):  # scratch space for both axes, allocated once
@@ -103,13 +107,18 @@ class _Guides:
         test = self._test[:n]
         fg = self.fg
         linked = np.logical_and(fg[:-step], fg[step:])
-        if self.identity is not None:
-            np.equal(self.identity[:-step], self.identity[step:], out=test)
-            linked &= test
         first, second, third = self.normal
         np.multiply(first[:-step], first[step:], out=cosine)
         cosine += np.multiply(second[:-step], second[step:], out=term)
         cosine += np.multiply(third[:-step], third[step:], out=term)
+        if creases is not None:  # the inner lines' candidates, from the same products
+            collector, origin, rows = creases
+            np.less(cosine, collector.threshold, out=test)
+            test &= linked
+            collector._add(axis, np.flatnonzero(test), self.width, origin, rows)
+        if self.identity is not None:
+            np.equal(self.identity[:-step], self.identity[step:], out=test)
+            linked &= test
         linked &= np.greater_equal(cosine, CREASE_COSINE, out=test)
         inverse = self.inverse
         jump = np.subtract(inverse[step:], inverse[:-step], out=cosine)
@@ -132,6 +141,46 @@ class _Guides:
         if axis == 1:
             linked[self.width - 1::self.width] = False  # no link from a row's end to the next row
         return linked
+
+
+class Creases:
+    """The pairs of foreground neighbours whose normals' cosine is below ``threshold``, collected
+    while :func:`smooth_light` tests its creases: the candidates of the inner lines
+    (``inner_line_pairs(..., candidates=creases.pairs())``), without a second pass over the
+    normals' products.
+
+    shape : (H, W) of the picture smoothed.  :meth:`pairs` is None until a smoothing of the
+    whole picture has filled it.
+    """
+
+    def __init__(self, threshold: float, shape: tuple[int, int]):
+        self.threshold = np.float32(threshold)
+        self.shape = shape
+        self.done = False
+        self._found: dict[int, list[np.ndarray]] = {0: [], 1: []}
+
+    def _add(self, axis: int, index: np.ndarray, width: int, origin: tuple[int, int], rows: tuple[int, int]) -> None:
+        """Pairs found in a crop ``width`` wide at ``origin`` (entry i: pixel i and i + 1 or i + width),
+        those whose first pixel's row (of the crop) is in [rows[0], rows[1])."""
+        y, x = np.divmod(index, width)
+        keep = (y >= rows[0]) & (y < rows[1])
+        if axis == 1:
+            keep &= x != width - 1  # across a row's end: no pair
+        y, x = y[keep], x[keep]
+        y += origin[0]
+        x += origin[1]
+        y *= self.shape[1] - axis
+        y += x
+        self._found[axis].append(y)
+
+    def pairs(self) -> dict[int, np.ndarray] | None:
+        """{axis: flat indices into the pair image along axis, increasing}, or None if not filled."""
+        if not self.done:
+            return None
+        for axis, found in self._found.items():
+            if len(found) != 1:  # joined once
+                self._found[axis] = [np.concatenate(found) if found else np.zeros(0, np.intp)]
+        return {axis: found[0] for axis, found in self._found.items()}
 
 
 def box_stages(radius: int) -> list[tuple[int, int]]:
@@ -229,6 +278,7 @@ def smooth_light(
     identity: np.ndarray | None = None,
     shadow_ratio: float | None = None,
     block_rows: int | None = None,
+    creases: Creases | None = None,
 ) -> np.ndarray:
     """The light averaged over a (2r + 1)^2 box of connected pixels (rows, then columns).
 
@@ -243,11 +293,25 @@ def smooth_light(
     block_rows : work through blocks of this many rows (each read with the rows its
         boxes and tests reach), so that temporaries stay in cache; the result is the
         same.  None: all rows at once.
+    creases : a :class:`Creases` to fill with the pairs of foreground neighbours whose
+        normals turn (done once the call returns; left as it was when ``radius`` is 0).
 
     Returns float32 of the shape of ``light``; background pixels are 0.
     """
     if radius <= 0:
         return light
+    if creases is not None and creases.done:
+        creases = None  # filled already
+    smoothed = _smooth_light(light, radius, foreground, depth, normal, identity, shadow_ratio, block_rows,
+                             None if creases is None else (creases, (0, 0), (0, foreground.shape[0])))
+    if creases is not None:
+        creases.done = True
+    return smoothed
+
+
+def _smooth_light(light, radius, foreground, depth, normal, identity, shadow_ratio, block_rows, creases):
+    """:func:`smooth_light`; ``creases``: None or (collector, origin of these arrays in its picture,
+    rows of these arrays it takes from them)."""
     reach = radius + _MARGIN  # rows a box reaches, and the depth test's steps beyond its links
     if block_rows is not None and shadow_ratio is None and foreground.shape[0] > block_rows + 2 * reach:
         height = foreground.shape[0]
@@ -256,8 +320,12 @@ def smooth_light(
             high = min(low + block_rows, height)
             top, bottom = max(low - reach, 0), min(high + reach, height)
             window = slice(top, bottom)
-            smoothed = smooth_light(light[window], radius, foreground=foreground[window], depth=depth[window],
-                                    normal=normal[window], identity=None if identity is None else identity[window])
+            part = None
+            if creases is not None:
+                collector, (row, column), _ = creases
+                part = (collector, (row + top, column), (low - top, high - top))
+            smoothed = _smooth_light(light[window], radius, foreground[window], depth[window], normal[window],
+                                     None if identity is None else identity[window], None, None, part)
             out[low:high] = smoothed[low - top:high - top]
         return out
     # only the foreground's bounding box and 2 pixels around it (the depth test reads the step
@@ -271,16 +339,19 @@ def smooth_light(
     left, right = max(columns[0] - _MARGIN, 0), min(columns[-1] + 1 + _MARGIN, width)
     if right - left > width * 7 // 8:  # not narrow enough to pay for copying the columns
         left, right = 0, width
+    if creases is not None:
+        collector, (row, column), (low, high) = creases
+        creases = (collector, (row + top, column + left), (low - top, high - top))
     if (top, bottom, left, right) == (0, height, 0, width):
-        return _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio)
+        return _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio, creases)
     out = np.zeros(light.shape, np.float32)
     box = slice(top, bottom), slice(left, right)
     out[box] = _smooth_box(light[box], radius, foreground[box], depth[box], normal[box],
-                           None if identity is None else identity[box], shadow_ratio)
+                           None if identity is None else identity[box], shadow_ratio, creases)
     return out
 
 
-def _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio):
+def _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio, creases=None):
     """:func:`smooth_light` over the whole of its (cropped) arrays."""
     height, width = foreground.shape
     fg = _flat(foreground)
@@ -303,7 +374,7 @@ def _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio
         guide = column_sum
     for axis in (1, 0):  # the second pass is guided by the light the first one smoothed
         step = 1 if axis == 1 else width
-        linked = guides.links(axis, guide, shadow_ratio)
+        linked = guides.links(axis, guide, shadow_ratio, creases)
         for stride, half in box_stages(radius):  # a box of 2r + 1 as boxes of 3 at growing strides
             weights, count = linked_box_weights(_strided_links(linked, stride, step), half,
                                                 stride * step, fg.size)

@@ -66,7 +66,7 @@ from .neighbours import mark_pairs, widen
 from .outlines import inner_line_pairs, outer_line_pairs, weak_threshold
 from .params import StyleParams, preset
 from .registry import style_entry
-from .smoothing import block_rows_for
+from .smoothing import Creases, block_rows_for
 
 
 def stylize(passes: Passes, style: str | StyleParams = "toon", **overrides: Any) -> np.ndarray:
@@ -184,6 +184,11 @@ def _inner_key(params: StyleParams) -> tuple:
     return ("inner pairs", params.normal_threshold, weak)
 
 
+def _widest(threshold: float, weak: float | None) -> float:
+    """The cosine below which a pair may belong to an inner line (as ``inner_line_pairs`` decides)."""
+    return weak if weak is not None and weak > threshold else threshold
+
+
 def _crop_pairs(pairs: dict, low: int, high: int) -> dict:
     """The pairs of rows [low, high) out of pair images over more rows."""
     return {
@@ -231,6 +236,7 @@ class SharedWork:
 
         Decided once per frame by stylize_many, so every strip draws alike."""
         self._cache: dict[tuple, Any] = {}
+        self._creases: Creases | None = None  # the inner lines' candidates, from the light smoothing
         self.kept_rows: slice | None = None
         """The rows of ``passes`` the picture keeps (the others are the halo, read for neighbourhoods
         only), or None for all.  A style that works pixel by pixel may leave the others' pixels
@@ -285,7 +291,16 @@ class SharedWork:
             low, high = self._line_rows
             return self._get(key, lambda: self.line_work.shading(params).rows(slice(low, high)))
         return self._get(key, lambda: shade(self.passes, mode, light_smoothing=smoothing,
-                                            block_rows=block_rows_for(self.passes.shape[1])))
+                                            block_rows=block_rows_for(self.passes.shape[1]),
+                                            creases=self._creases_for(params, smoothing)))
+
+    def _creases_for(self, params: StyleParams, smoothing: int) -> Creases | None:
+        """A collector of the inner lines' candidates for the first smoothed light (one per work):
+        the smoothing's crease test computes the normals' products the inner lines need."""
+        if smoothing <= 0 or not params.inner_lines or self._creases is not None:
+            return None
+        self._creases = Creases(_widest(params.normal_threshold, _inner_key(params)[2]), self.passes.shape)
+        return self._creases
 
     def antialiased(self, params: StyleParams) -> bool:
         """Whether the style's lines carry fractional coverage (not in the debug view)."""
@@ -327,7 +342,15 @@ class SharedWork:
             depth=self.passes.depth,
             threshold=params.normal_threshold,
             continue_threshold=weak,
+            candidates=self._inner_candidates(params.normal_threshold, weak),
         ))
+
+    def _inner_candidates(self, threshold: float, weak: float | None) -> dict | None:
+        """The inner lines' candidates the light smoothing found, if it has run with a wide enough test."""
+        creases = self._creases
+        if creases is None or creases.pairs() is None:
+            return None
+        return creases.pairs() if np.float32(_widest(threshold, weak)) <= creases.threshold else None
 
     def _coverage(self, pairs: dict, width: int, antialias: bool, centre: str, positions=None) -> np.ndarray:
         if antialias:
