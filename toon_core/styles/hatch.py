@@ -60,6 +60,7 @@ All arrays (h, w) float32 unless stated; inputs are never modified.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 import math
 
 import numpy as np
@@ -641,7 +642,7 @@ def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: 
 
 
 def hatch_ink(
-    intensity: np.ndarray,
+    intensity: np.ndarray | Callable[[slice], np.ndarray],
     drawable: np.ndarray,
     *,
     spacing: float = 7.0,
@@ -656,7 +657,8 @@ def hatch_ink(
 
     Parameters
     ----------
-    intensity : (h, w) display intensity of the tone, in [0, 1].
+    intensity : (h, w) display intensity of the tone, in [0, 1]; or a function giving
+        it for a slice of rows (:func:`tone_in_rows`: computed a block at a time, in cache).
     drawable : (h, w) bool, where strokes may go (the foreground).
     spacing : on-screen distance between parallel strokes, px.
     angle : stroke angle on screen, degrees counter-clockwise from the right.
@@ -667,11 +669,12 @@ def hatch_ink(
         None for screen-space strokes.
     origin : (row, column) of this image in the whole frame (screen space only).
     """
-    ink = np.zeros(intensity.shape, np.float32)
+    height, width = drawable.shape
+    ink = np.zeros((height, width), np.float32)
     # Row blocks of about BLOCK_PIXELS: every temporary of the per-pixel work stays in the cache.
-    block = max(1, BLOCK_PIXELS // max(intensity.shape[1], 1))
-    for start in range(0, intensity.shape[0], block):
-        rows = slice(start, min(start + block, intensity.shape[0]))
+    block = max(1, BLOCK_PIXELS // max(width, 1))
+    for start in range(0, height, block):
+        rows = slice(start, min(start + block, height))
         _hatch_rows(ink, rows, intensity, drawable, spacing=spacing, angle=angle, white_threshold=white_threshold,
                     cross_level_1=cross_level_1, cross_level_2=cross_level_2, surface=surface, origin=origin)
     return ink
@@ -685,7 +688,7 @@ def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_thresho
                 surface, origin) -> None:
     """:func:`hatch_ink` of the ``rows`` (a slice), written into those rows of ``ink`` (zeros)."""
     ink = ink[rows]
-    intensity = intensity[rows]
+    intensity = intensity(rows) if callable(intensity) else intensity[rows]
     drawable = drawable[rows]
     cross_1 = min(cross_level_1, white_threshold)
     cross_2 = min(cross_level_2, cross_1)
@@ -738,7 +741,8 @@ def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_thresho
 
 # The hatch style's entry in the style table (see toon_core/styles/stylize.py).
 
-from ..colour import srgb_encode  # noqa: E402
+from ..colour import luminance, srgb_encode  # noqa: E402
+from .intensity import Shading  # noqa: E402
 from .params import HatchParams, PenParams  # noqa: E402
 from .pen import pen_ink_pairs  # noqa: E402
 from .registry import register_style  # noqa: E402
@@ -752,10 +756,25 @@ def tone(shading, *, albedo_tone: bool = True) -> np.ndarray:
         return shading.intensity
     level = getattr(shading, "light_level", None)
     if level is None:  # a Shading without the light on its own: divide the surface out
-        from ..colour import luminance
         surface = luminance(shading.passes.albedo if hasattr(shading, "passes") else shading.colour)
         level = np.divide(shading.lit_luminance, surface, out=np.ones_like(surface), where=surface > 1e-6)
     return srgb_encode(level)
+
+
+def tone_in_rows(shading, *, albedo_tone: bool = True) -> Callable[[slice], np.ndarray]:
+    """:func:`tone` as a function of a slice of rows, computed for those rows alone when it can be.
+
+    The lit surface's intensity, ``srgb_encode(luminance(surface) x light_level)``, made a
+    block of rows at a time while :func:`hatch_ink` works on them keeps its temporaries in
+    cache instead of making three images (the same numbers: every step is per pixel).
+    """
+    if albedo_tone and isinstance(shading, Shading) and "intensity" not in shading.__dict__:
+        level = shading.light_level
+        known = shading.__dict__.get("surface_luminance")
+        surface = shading.surface if known is None else None
+        return lambda rows: srgb_encode((luminance(surface[rows]) if known is None else known[rows]) * level[rows])
+    whole = tone(shading, albedo_tone=albedo_tone)
+    return lambda rows: whole[rows]
 
 
 def surface_frame(passes) -> SurfaceFrame | None:
@@ -772,7 +791,7 @@ def strokes(work, params: HatchParams) -> np.ndarray:
     """(h, w) float32 ink of the hatching's strokes over ``work``'s passes (:func:`hatch_ink` as the style sets it)."""
     passes = work.passes
     return hatch_ink(
-        tone(work.shading(params), albedo_tone=params.albedo_tone),
+        tone_in_rows(work.shading(params), albedo_tone=params.albedo_tone),
         passes.foreground,
         spacing=params.spacing * params.line_width,
         angle=params.angle,
