@@ -206,3 +206,18 @@ def test_the_creases_collected_while_smoothing_are_the_turning_foreground_pairs_
         assert found[axis][0].any() or found[axis][1].any()
         for mark_found, mark_given in zip(found[axis], given[axis]):
             assert np.array_equal(mark_found, mark_given)
+
+
+def test_blocks_of_rows_and_their_pieces_give_the_light_smoothed_all_at_once(monkeypatch):
+    from toon_core.styles import smoothing
+    from toon_core.styles.smoothing import block_rows_for
+
+    passes = sphere_on_floor(2048, 240, noise_seed=4, textured=True)
+    assert block_rows_for(2048) < 100  # pieces of fewer rows than the picture and the blocks below
+    pieces = {block_rows: smoothed(passes, 4, light=passes.light[..., 0], block_rows=block_rows)
+              for block_rows in (None, 16, 40, 128)}
+    monkeypatch.setattr(smoothing, "BLOCK_PIXELS", 1 << 30)  # one piece: all rows at once
+    whole = smoothed(passes, 4, light=passes.light[..., 0])
+    assert np.count_nonzero(whole != passes.light[..., 0] * passes.foreground) > 0.5 * passes.foreground.sum()
+    for block_rows, light in pieces.items():
+        assert np.array_equal(light, whole), block_rows

@@ -259,8 +259,8 @@ BLOCK_PIXELS = 1 << 17
 
 
 def block_rows_for(width: int) -> int:
-    """Rows per block for ``smooth_light``'s ``block_rows`` on pictures ``width`` pixels wide:
-    about :data:`BLOCK_PIXELS` pixels (1080p: 68 rows; fewer rows repeat more of the box's reach)."""
+    """Rows of a piece of about :data:`BLOCK_PIXELS` pixels ``width`` wide (1080p: 68 rows; fewer
+    rows would repeat more of the rows the boxes reach beyond each piece)."""
     return max(16, BLOCK_PIXELS // max(width, 1))
 
 
@@ -311,34 +311,69 @@ def smooth_light(
 
 def _smooth_light(light, radius, foreground, depth, normal, identity, shadow_ratio, block_rows, creases):
     """:func:`smooth_light`; ``creases``: None or (collector, origin of these arrays in its picture,
-    rows of these arrays it takes from them)."""
+    rows of these arrays it takes from them).
+
+    Each block of ``block_rows`` rows (all rows when None), read with the rows its boxes and
+    tests reach, is cropped to its foreground's columns (and 2 more each side) unless they span
+    most of the width, and worked through in pieces of about :data:`BLOCK_PIXELS` pixels, each
+    read with the same reach (the crop decides which pixels are flat neighbours across a row's
+    end, so it is decided per block, not per piece)."""
     reach = radius + _MARGIN  # rows a box reaches, and the depth test's steps beyond its links
-    if block_rows is not None and shadow_ratio is None and foreground.shape[0] > block_rows + 2 * reach:
-        height = foreground.shape[0]
-        out = np.empty(light.shape, np.float32)
-        for low in range(0, height, block_rows):
-            high = min(low + block_rows, height)
-            top, bottom = max(low - reach, 0), min(high + reach, height)
-            window = slice(top, bottom)
+    height, width = foreground.shape
+    if shadow_ratio is not None:  # the shadow test reads the light smoothed along rows: all at once
+        return _smooth_window(light, radius, foreground, depth, normal, identity, shadow_ratio, creases,
+                              _columns(foreground, width))
+    if block_rows is None or height <= block_rows + 2 * reach:
+        block_rows = height
+    out = np.empty(light.shape, np.float32)
+    for low in range(0, height, block_rows):
+        high = min(low + block_rows, height)
+        top, bottom = (0, height) if block_rows == height else (max(low - reach, 0), min(high + reach, height))
+        columns = _columns(foreground[top:bottom], width)
+        if columns is None:  # no foreground: no light
+            out[low:high] = 0
+            continue
+        piece_rows = block_rows_for(columns[1] - columns[0])
+        pieces = -(-(high - low) // piece_rows)
+        piece_rows = -(-(high - low) // pieces)  # even pieces
+        for piece_low in range(low, high, piece_rows):
+            piece_high = min(piece_low + piece_rows, high)
+            piece_top = 0 if piece_low == 0 else max(piece_low - reach, top)
+            piece_bottom = height if piece_high == height else min(piece_high + reach, bottom)
+            window = slice(piece_top, piece_bottom)
             part = None
             if creases is not None:
                 collector, (row, column), _ = creases
-                part = (collector, (row + top, column), (low - top, high - top))
-            smoothed = _smooth_light(light[window], radius, foreground[window], depth[window], normal[window],
-                                     None if identity is None else identity[window], None, None, part)
-            out[low:high] = smoothed[low - top:high - top]
-        return out
+                part = (collector, (row + piece_top, column), (piece_low - piece_top, piece_high - piece_top))
+            smoothed = _smooth_window(light[window], radius, foreground[window], depth[window], normal[window],
+                                      None if identity is None else identity[window], None, part, columns)
+            out[piece_low:piece_high] = smoothed[piece_low - piece_top:piece_high - piece_top]
+    return out
+
+
+def _columns(foreground: np.ndarray, width: int) -> tuple[int, int] | None:
+    """The columns [left, right) a block is cropped to: its foreground's and 2 more each side, or
+    all when they span most of the width (not worth copying); None without foreground."""
+    columns = np.flatnonzero(np.any(foreground, axis=0))
+    if columns.size == 0:
+        return None
+    left, right = max(columns[0] - _MARGIN, 0), min(columns[-1] + 1 + _MARGIN, width)
+    if right - left > width * 7 // 8:  # not narrow enough to pay for copying the columns
+        left, right = 0, width
+    return left, right
+
+
+def _smooth_window(light, radius, foreground, depth, normal, identity, shadow_ratio, creases, columns):
+    """The smoothed light of a window of rows whose columns are cropped to ``columns`` (from
+    :func:`_columns`); its rows are cropped to the foreground's (and 2 more each side)."""
     # only the foreground's bounding box and 2 pixels around it (the depth test reads the step
     # before and after each link): outside it every pixel is background (0, no links)
     height, width = foreground.shape
     rows = np.flatnonzero(np.any(foreground, axis=1))
-    if rows.size == 0:
+    if rows.size == 0 or columns is None:
         return np.zeros(light.shape, np.float32)
     top, bottom = max(rows[0] - _MARGIN, 0), min(rows[-1] + 1 + _MARGIN, height)
-    columns = np.flatnonzero(np.any(foreground[top:bottom], axis=0))
-    left, right = max(columns[0] - _MARGIN, 0), min(columns[-1] + 1 + _MARGIN, width)
-    if right - left > width * 7 // 8:  # not narrow enough to pay for copying the columns
-        left, right = 0, width
+    left, right = columns
     if creases is not None:
         collector, (row, column), (low, high) = creases
         creases = (collector, (row + top, column + left), (low - top, high - top))

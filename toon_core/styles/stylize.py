@@ -66,7 +66,7 @@ from .neighbours import mark_pairs, widen
 from .outlines import inner_line_pairs, outer_line_pairs, weak_threshold
 from .params import StyleParams, preset
 from .registry import style_entry
-from .smoothing import Creases, block_rows_for
+from .smoothing import Creases
 
 
 def stylize(passes: Passes, style: str | StyleParams = "toon", **overrides: Any) -> np.ndarray:
@@ -291,7 +291,7 @@ class SharedWork:
             low, high = self._line_rows
             return self._get(key, lambda: self.line_work.shading(params).rows(slice(low, high)))
         return self._get(key, lambda: shade(self.passes, mode, light_smoothing=smoothing,
-                                            block_rows=block_rows_for(self.passes.shape[1]),
+                                            block_rows=STRIP_ROWS,
                                             creases=self._creases_for(params, smoothing)))
 
     def _creases_for(self, params: StyleParams, smoothing: int) -> Creases | None:
