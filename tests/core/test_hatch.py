@@ -11,9 +11,10 @@ import pytest
 
 import toon_core
 from toon_core import camera
-from toon_core.synthetic import still_life
+from toon_core.synthetic import sphere_on_floor, still_life
 from toon_core.styles import hatch
 from toon_core.styles.params import HatchParams
+from toon_core.styles.stylize import SharedWork
 
 from hatch_measures import dominant_period, off_lattice_share, stroke_directions as directions, stroke_spacing
 from synthetic_passes import grey_for_intensity
@@ -353,6 +354,18 @@ def test_strips_of_a_frame_continue_the_same_strokes():
     parts = [hatch.hatch_ink(np.full((150, 64), 0.2, np.float32), np.ones((150, 64), bool),
                              surface=hatch.surface_frame(p)) for p in (top, bottom)]
     np.testing.assert_array_equal(np.concatenate(parts), whole)
+
+
+@pytest.mark.parametrize("albedo_tone", [True, False])
+@pytest.mark.parametrize("scene", [dict(emissive=True), dict(textured=True, noise_seed=2)])
+def test_the_tone_made_a_block_of_rows_at_a_time_is_the_whole_tone(scene, albedo_tone):
+    passes = sphere_on_floor(320, 180, **scene)
+    params = HatchParams(albedo_tone=albedo_tone)
+    whole = hatch.tone(SharedWork(passes).shading(params), albedo_tone=albedo_tone)
+    rows_of = hatch.tone_in_rows(SharedWork(passes).shading(params), albedo_tone=albedo_tone)
+    blocks = [rows_of(slice(low, min(low + 7, passes.shape[0]))) for low in range(0, passes.shape[0], 7)]
+    np.testing.assert_array_equal(np.concatenate(blocks), whole)
+    assert whole.std() > 0.05  # a picture with tones, not a constant
 
 
 # --------------------------------------------------------------------------
