@@ -182,30 +182,45 @@ def test_no_coloured_speckle_in_the_shadows(scene, band_source):
 
 
 @pytest.mark.parametrize("block_rows", [None, 16])
-def test_the_creases_collected_while_smoothing_are_the_turning_foreground_pairs_and_give_the_same_inner_lines(block_rows):
+def test_the_pairs_collected_while_smoothing_are_the_lines_candidates_and_give_the_same_lines(block_rows):
     from toon_core.styles import neighbours as nb
-    from toon_core.styles.outlines import inner_line_pairs, weak_threshold
-    from toon_core.styles.smoothing import Creases
+    from toon_core.styles.outlines import inner_line_pairs, outer_line_pairs, weak_threshold
+    from toon_core.styles.smoothing import LineCandidates
 
     passes = sphere_on_floor(160, 96, noise_seed=3, textured=True)
+    assert passes.object_id is not None
     weak = weak_threshold(0.8, 0.6)
-    creases = Creases(weak, passes.shape)
+    found = LineCandidates(passes.shape, crease_threshold=weak, depth_threshold=0.02, identity_changes=True)
     plain = smoothed(passes, 4, light=passes.light[..., 1], block_rows=block_rows)
-    collected = smoothed(passes, 4, light=passes.light[..., 1], block_rows=block_rows, creases=creases)
+    collected = smoothed(passes, 4, light=passes.light[..., 1], block_rows=block_rows, candidates=found)
     assert np.array_equal(plain, collected)  # collecting changes nothing in the light
-    fg = passes.foreground
+    fg, ids = passes.foreground, passes.object_id
+    inverse = np.float32(1) / passes.depth
     for axis in nb.AXES:
+        both = nb.first(fg, axis) & nb.second(fg, axis)
         dot = sum(nb.first(passes.normal[..., c], axis) * nb.second(passes.normal[..., c], axis) for c in range(3))
-        turning = np.flatnonzero((dot < np.float32(weak)) & nb.first(fg, axis) & nb.second(fg, axis))
-        assert turning.size > 20  # the sphere's silhouette on the floor turns
-        assert np.array_equal(creases.pairs()[axis], turning)
-    found = inner_line_pairs(passes.normal, fg, depth=passes.depth, threshold=0.8, continue_threshold=weak)
-    given = inner_line_pairs(passes.normal, fg, depth=passes.depth, threshold=0.8, continue_threshold=weak,
-                             candidates=creases.pairs())
-    for axis in nb.AXES:
-        assert found[axis][0].any() or found[axis][1].any()
-        for mark_found, mark_given in zip(found[axis], given[axis]):
-            assert np.array_equal(mark_found, mark_given)
+        turning = np.flatnonzero((dot < np.float32(weak)) & both)
+        step = np.abs(nb.second(inverse, axis) - nb.first(inverse, axis))
+        limit = np.minimum(nb.first(inverse, axis) * np.float32(0.02), nb.second(inverse, axis) * np.float32(0.02))
+        steps = np.flatnonzero((step > limit) & both)
+        changes = np.flatnonzero((nb.first(ids, axis) != nb.second(ids, axis)) & both)
+        assert turning.size > 20 and steps.size > 20 and changes.size > 20  # the sphere's outline on the floor
+        assert np.array_equal(found.pairs("creases")[axis], turning)
+        assert np.array_equal(found.pairs("steps")[axis], steps)
+        assert np.array_equal(found.pairs("changes")[axis], changes)
+    lines = [
+        (inner_line_pairs(passes.normal, fg, depth=passes.depth, threshold=0.8, continue_threshold=weak),
+         inner_line_pairs(passes.normal, fg, depth=passes.depth, threshold=0.8, continue_threshold=weak,
+                          candidates=found.pairs("creases"))),
+        (outer_line_pairs(passes.depth, fg, threshold=0.02, identities=(ids,)),
+         outer_line_pairs(passes.depth, fg, threshold=0.02, identities=(ids,), candidates=found.pairs("steps"),
+                          changes=(found.pairs("changes"),))),
+    ]
+    for searched, given in lines:
+        for axis in nb.AXES:
+            assert searched[axis][0].any() or searched[axis][1].any()
+            for mark_searched, mark_given in zip(searched[axis], given[axis]):
+                assert np.array_equal(mark_searched, mark_given)
 
 
 def test_blocks_of_rows_and_their_pieces_give_the_light_smoothed_all_at_once(monkeypatch):

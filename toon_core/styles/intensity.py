@@ -21,7 +21,7 @@ import numpy as np
 from ..colour import luminance, srgb_encode
 from ..errors import PassError, ToonWarning
 from ..passes import Passes
-from .smoothing import Creases, identity_of, smooth_light
+from .smoothing import LineCandidates, identity_of, smooth_light
 
 UNCOLOURED_FRACTION = 0.5
 """Warn when more than this fraction of the foreground has neither diffuse colour nor emission."""
@@ -70,7 +70,7 @@ class Shading:
     """
 
     def __init__(self, passes: Passes, mode: str, light_smoothing: int = 0, *, block_rows: int | None = None,
-                 creases: Creases | None = None):
+                 candidates: LineCandidates | None = None):
         if mode not in ("scene", "headlight", "flat"):
             raise ValueError(f"unresolved shading mode {mode!r}")
         self.passes = passes
@@ -81,7 +81,7 @@ class Shading:
         self.emission = emission if emission is not None and np.any(emission > 0) else None
         self._whole: tuple[Shading, slice] | None = None  # set by rows(): (the shading of all rows, ours)
         self.block_rows = block_rows  # the light is smoothed in blocks of this many rows (None: at once)
-        self.creases = creases  # filled by the first smoothing of the light (see smoothing.Creases)
+        self.candidates = candidates  # filled by the first smoothing of the light (smoothing.LineCandidates)
 
     def rows(self, rows: slice) -> "Shading":
         """The same shading over ``rows`` only, its light smoothed over all of this shading's rows.
@@ -97,7 +97,7 @@ class Shading:
         part.emission = None if self.emission is None else self.emission[rows]
         part._whole = (self, rows)
         part.block_rows = self.block_rows
-        part.creases = None
+        part.candidates = None
         return part
 
     @cached_property
@@ -179,7 +179,7 @@ class Shading:
         return smooth_light(light, self.light_smoothing, foreground=passes.foreground,
                             depth=passes.depth, normal=passes.normal,
                             identity=identity_of(passes.object_id, passes.object_index),
-                            block_rows=self.block_rows, creases=self.creases)
+                            block_rows=self.block_rows, candidates=self.candidates)
 
 
 def _luminance_in_blocks(rgb: np.ndarray, block_rows: int | None) -> np.ndarray:
@@ -193,17 +193,17 @@ def _luminance_in_blocks(rgb: np.ndarray, block_rows: int | None) -> np.ndarray:
 
 
 def shade(passes: Passes, shading: str, *, light_smoothing: int = 0, block_rows: int | None = None,
-          creases: Creases | None = None) -> Shading:
+          candidates: LineCandidates | None = None) -> Shading:
     """Light the passes with ``shading`` (scene, headlight or flat; not auto).
 
     scene: the diffuse light passes, smoothed over ``light_smoothing`` pixels
     without crossing edges (:mod:`toon_core.styles.smoothing`).
     headlight: max(0, n . v), with n in camera space and v the view axis, as the
     original shaders did.  flat: full light everywhere.
-    creases : optional :class:`~toon_core.styles.smoothing.Creases`, filled by the first
-    smoothing of the light with the pairs whose normals turn (the inner lines' candidates).
+    candidates : optional :class:`~toon_core.styles.smoothing.LineCandidates`, filled by the
+    first smoothing of the light with the pairs the lines test.
     """
-    return Shading(passes, shading, light_smoothing, block_rows=block_rows, creases=creases)
+    return Shading(passes, shading, light_smoothing, block_rows=block_rows, candidates=candidates)
 
 
 def warn_if_uncoloured(passes: Passes) -> bool:

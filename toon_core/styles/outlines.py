@@ -37,6 +37,8 @@ def outer_line_pairs(
     threshold: float = 0.02,
     mode: str = "relative",
     identities: tuple[np.ndarray, ...] = (),
+    candidates: dict[int, np.ndarray] | None = None,
+    changes: tuple[dict[int, np.ndarray] | None, ...] | None = None,
 ) -> dict:
     """Pairs crossing an outer line: where depth jumps, at every foreground/background
     boundary, and where an identity (object, material) changes.
@@ -51,6 +53,13 @@ def outer_line_pairs(
     identities : (H, W) id images (e.g. ``Passes.object_id``): a pair of
         foreground pixels whose ids differ crosses a line even where the depths
         touch (a sphere resting on a floor).
+    candidates : optional ``{axis: flat indices into the pair image along axis}``, increasing:
+        the pairs of foreground pixels whose step (in inverse depth, relative mode only) exceeds
+        ``threshold`` times the smaller inverse depth, e.g. from the light smoothing, which
+        computes the same steps (:class:`toon_core.styles.smoothing.LineCandidates`).
+    changes : optional, one per identity: None or ``{axis: flat pair indices}`` of the pairs of
+        foreground pixels whose ids differ.  With these given, the picture is not searched for
+        them; the result is the same.
 
     A jump counts only when it cannot be explained by continuing the surface on
     either side of the pair (linear extrapolation, in inverse depth for relative
@@ -66,42 +75,50 @@ def outer_line_pairs(
     relative = mode == "relative"
     t = np.float32(threshold)
     height, width = depth.shape
-    candidates = {axis: [] for axis in nb.AXES}
-    changes = {axis: [] for axis in nb.AXES}
+    search_steps = candidates is None or not relative
+    known = tuple(changes) if changes is not None else (None,) * len(identities)
+    searched = [ids for ids, given in zip(identities, known) if given is None]
+    found = {axis: [] for axis in nb.AXES}
+    changed_pairs = {axis: [given[axis] for given in known if given is not None] for axis in nb.AXES}
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for low, high, end in _row_blocks(height, width):
-            block = depth[low:end]
-            values = np.float32(1) / block if relative else _flat_block(block)
-            values = values.reshape(-1)
-            scaled = values * t if relative else None
+        for low, high, end in _row_blocks(height, width) if search_steps or searched else ():
             fg = _flat_block(foreground[low:end])
-            blocks = [_flat_block(ids[low:end]) for ids in identities]
+            if search_steps:
+                block = depth[low:end]
+                values = np.float32(1) / block if relative else _flat_block(block)
+                values = values.reshape(-1)
+                scaled = values * t if relative else None
+            blocks = [_flat_block(ids[low:end]) for ids in searched]
             for axis in nb.AXES:  # on the flat block: column slices of 2-D arrays run at half speed
                 n, step = _flat_pairs(high - low, end - low, width, axis)
                 if n <= 0:
                     continue
                 offset = low * (width - axis)  # first flat pair index of the block
                 both = fg[:n] & fg[step:n + step]
-                size = values[step:n + step] - values[:n]
-                np.abs(size, out=size)
-                if relative:  # threshold x the smaller inverse depth of the pair
-                    limit = np.minimum(scaled[:n], scaled[step:n + step])
-                    candidate = size > limit
-                else:
-                    candidate = size > t
-                candidate &= both
-                candidates[axis].append(_pair_indices(candidate, axis, width, offset))
+                if search_steps:
+                    size = values[step:n + step] - values[:n]
+                    np.abs(size, out=size)
+                    if relative:  # threshold x the smaller inverse depth of the pair
+                        limit = np.minimum(scaled[:n], scaled[step:n + step])
+                        candidate = size > limit
+                    else:
+                        candidate = size > t
+                    candidate &= both
+                    found[axis].append(_pair_indices(candidate, axis, width, offset))
                 for ids in blocks:
                     changed = ids[:n] != ids[step:n + step]
                     changed &= both
-                    changes[axis].append(_pair_indices(changed, axis, width, offset))
+                    changed_pairs[axis].append(_pair_indices(changed, axis, width, offset))
         pairs = {}
         for axis in nb.AXES:
-            flat = np.concatenate(candidates[axis]) if candidates[axis] else np.zeros(0, np.intp)
+            if not search_steps:
+                flat = candidates[axis]
+            else:
+                flat = np.concatenate(found[axis]) if found[axis] else np.zeros(0, np.intp)
             flat = flat[_unexplained_at(depth, foreground, axis, flat, relative) > _limit_at(
                 depth, axis, flat, t, relative)]
-            if identities and changes[axis]:
-                flat = _union(flat, np.concatenate(changes[axis]))
+            if identities and changed_pairs[axis]:
+                flat = _union(flat, np.concatenate(changed_pairs[axis]))
             fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
             near_a = np.greater(fg_a, fg_b)  # silhouettes: the foreground pixel of the pair
             near_b = np.greater(fg_b, fg_a)
@@ -255,7 +272,7 @@ def inner_line_pairs(
     candidates : optional ``{axis: flat indices into the pair image along axis}``, increasing,
         known to hold every pair of foreground pixels whose normals' dot falls below the
         widest threshold (``continue_threshold`` with hysteresis, else ``threshold``), e.g. from
-        the light smoothing's crease test (:class:`toon_core.styles.smoothing.Creases`):
+        the light smoothing's crease test (:class:`toon_core.styles.smoothing.LineCandidates`):
         then the normals are read at those pairs only.  The result is the same.
     """
     height, width = foreground.shape

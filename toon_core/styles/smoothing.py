@@ -94,10 +94,10 @@ class _Guides:
         return self._spare
 
     def links(self, axis: int, guide: np.ndarray | None = None, shadow_ratio: float = SHADOW_RATIO,
-              creases: "tuple[Creases, tuple[int, int], tuple[int, int]] | None" = None) -> np.ndarray:
-        """Flat links along ``axis`` (see :func:`connected_neighbours`); with ``creases``
+              found: "tuple[LineCandidates, tuple[int, int], tuple[int, int]] | None" = None) -> np.ndarray:
+        """Flat links along ``axis`` (see :func:`connected_neighbours`); with ``found``
         (collector, (row, column) of these arrays in its picture, their rows it takes), the
-        foreground pairs whose normals' cosine is below ``collector.threshold`` go to it."""
+        foreground pairs the lines test (:class:`LineCandidates`) go to it."""
         step = 1 if axis == 1 else self.width
         n = self.fg.size - step
         if not hasattr(self, "_work"):  # scratch space for both axes, allocated once
@@ -107,22 +107,41 @@ class _Guides:
         test = self._test[:n]
         fg = self.fg
         linked = np.logical_and(fg[:-step], fg[step:])
+        both = None  # the collector's foreground pairs (those whose first pixel is in its rows)
+        if found is not None:
+            collector, origin, (low, high) = found
+            mine = slice(min(max(low, 0) * self.width, n), min(high * self.width, n))
+            both = linked[mine].copy()
+            spare = np.empty(both.size, bool)
         first, second, third = self.normal
         np.multiply(first[:-step], first[step:], out=cosine)
         cosine += np.multiply(second[:-step], second[step:], out=term)
         cosine += np.multiply(third[:-step], third[step:], out=term)
-        if creases is not None:  # the inner lines' candidates, from the same products
-            collector, origin, rows = creases
-            np.less(cosine, collector.threshold, out=test)
-            test &= linked
-            collector._add(axis, np.flatnonzero(test), self.width, origin, rows)
+        if found is not None and collector.crease_threshold is not None:  # inner lines: the same products
+            np.less(cosine[mine], collector.crease_threshold, out=spare)
+            spare &= both
+            collector._add("creases", axis, spare, mine.start, self.width, origin)
         if self.identity is not None:
             np.equal(self.identity[:-step], self.identity[step:], out=test)
+            if found is not None and collector.identity_changes:  # outer lines: the same comparisons
+                np.logical_not(test[mine], out=spare)
+                spare &= both
+                collector._add("changes", axis, spare, mine.start, self.width, origin)
             linked &= test
         linked &= np.greater_equal(cosine, CREASE_COSINE, out=test)
         inverse = self.inverse
         jump = np.subtract(inverse[step:], inverse[:-step], out=cosine)
         np.abs(jump, out=jump)
+        if found is not None and collector.depth_threshold is not None:  # outer lines: the same steps
+            t = collector.depth_threshold
+            ends = slice(mine.start + step, mine.stop + step)
+            with np.errstate(invalid="ignore", over="ignore"):  # as outer_line_pairs: t x each inverse depth
+                first_scaled = np.multiply(inverse[mine], t, out=limit[mine])
+                second_scaled = np.multiply(inverse[ends], t, out=term[mine])
+                np.minimum(first_scaled, second_scaled, out=first_scaled)
+                np.greater(jump[mine], first_scaled, out=spare)
+            spare &= both
+            collector._add("steps", axis, spare, mine.start, self.width, origin)
         # a discontinuity: a step in inverse depth larger than DEPTH_STEP of the inverse depth and
         # than DEPTH_STEP_RATIO times the steps just before and after (a plane has them equal)
         scaled = self.scaled_inverse
@@ -143,44 +162,69 @@ class _Guides:
         return linked
 
 
-class Creases:
-    """The pairs of foreground neighbours whose normals' cosine is below ``threshold``, collected
-    while :func:`smooth_light` tests its creases: the candidates of the inner lines
-    (``inner_line_pairs(..., candidates=creases.pairs())``), without a second pass over the
-    normals' products.
+class LineCandidates:
+    """Pairs of foreground neighbours the lines test, collected while :func:`smooth_light` computes
+    the same quantities for its links, so that the lines skip their own pass over the picture:
 
-    shape : (H, W) of the picture smoothed.  :meth:`pairs` is None until a smoothing of the
-    whole picture has filled it.
+    - ``"creases"``: the normals' cosine is below ``crease_threshold`` (the inner lines'
+      candidates: ``inner_line_pairs(..., candidates=...)``);
+    - ``"steps"``: the step in inverse depth exceeds ``depth_threshold`` times the smaller
+      inverse depth (the outer lines' candidates in relative mode: ``outer_line_pairs(...,
+      candidates=...)``);
+    - ``"changes"``: the smoothing's identities differ (``identity_changes``; the outer lines'
+      object changes when that identity is the object id: ``outer_line_pairs(..., changes=...)``).
+
+    A threshold None (or ``identity_changes`` False) collects nothing of that kind.  shape : (H, W)
+    of the picture smoothed.  :meth:`pairs` is None until a smoothing of the whole picture has
+    filled the collector.
     """
 
-    def __init__(self, threshold: float, shape: tuple[int, int]):
-        self.threshold = np.float32(threshold)
+    KINDS = ("creases", "steps", "changes")
+
+    def __init__(self, shape: tuple[int, int], *, crease_threshold: float | None = None,
+                 depth_threshold: float | None = None, identity_changes: bool = False):
         self.shape = shape
+        self.crease_threshold = None if crease_threshold is None else np.float32(crease_threshold)
+        self.depth_threshold = None if depth_threshold is None else np.float32(depth_threshold)
+        self.identity_changes = identity_changes
         self.done = False
-        self._found: dict[int, list[np.ndarray]] = {0: [], 1: []}
+        self._found: dict[str, dict[int, list[np.ndarray]]] = {kind: {0: [], 1: []} for kind in self.KINDS}
 
-    def _add(self, axis: int, index: np.ndarray, width: int, origin: tuple[int, int], rows: tuple[int, int]) -> None:
-        """Pairs found in a crop ``width`` wide at ``origin`` (entry i: pixel i and i + 1 or i + width),
-        those whose first pixel's row (of the crop) is in [rows[0], rows[1])."""
-        y, x = np.divmod(index, width)
-        keep = (y >= rows[0]) & (y < rows[1])
+    def _add(self, kind: str, axis: int, found: np.ndarray, start: int, width: int,
+             origin: tuple[int, int]) -> None:
+        """The pairs ``found`` (bool, entries ``start``, ``start + 1``, ... of the flat pairs of a crop
+        ``width`` wide at ``origin``: entry i is pixel i and i + 1 or i + width); entries across the
+        end of a row are cleared in place first."""
         if axis == 1:
-            keep &= x != width - 1  # across a row's end: no pair
-        y, x = y[keep], x[keep]
-        y += origin[0]
-        x += origin[1]
-        y *= self.shape[1] - axis
-        y += x
-        self._found[axis].append(y)
+            found[(width - 1 - start) % width::width] = False  # across a row's end: no pair
+        index = np.flatnonzero(found)
+        index += start
+        picture_width = self.shape[1]
+        if width == picture_width:  # the crop's rows are the picture's
+            if axis == 1:
+                index -= index // width
+            index += (origin[0] * picture_width + origin[1]) - origin[0] * axis
+        else:
+            y, x = np.divmod(index, width)
+            y += origin[0]
+            x += origin[1]
+            y *= picture_width - axis
+            y += x
+            index = y
+        self._found[kind][axis].append(index)
 
-    def pairs(self) -> dict[int, np.ndarray] | None:
-        """{axis: flat indices into the pair image along axis, increasing}, or None if not filled."""
-        if not self.done:
+    def pairs(self, kind: str) -> dict[int, np.ndarray] | None:
+        """{axis: flat indices into the pair image along axis, increasing} of one kind, or None
+        when that kind is not collected or the collector is not filled."""
+        collected = {"creases": self.crease_threshold is not None, "steps": self.depth_threshold is not None,
+                     "changes": self.identity_changes}[kind]
+        if not self.done or not collected:
             return None
-        for axis, found in self._found.items():
-            if len(found) != 1:  # joined once
-                self._found[axis] = [np.concatenate(found) if found else np.zeros(0, np.intp)]
-        return {axis: found[0] for axis, found in self._found.items()}
+        found = self._found[kind]
+        for axis, parts in found.items():
+            if len(parts) != 1:  # joined once
+                found[axis] = [np.concatenate(parts) if parts else np.zeros(0, np.intp)]
+        return {axis: parts[0] for axis, parts in found.items()}
 
 
 def box_stages(radius: int) -> list[tuple[int, int]]:
@@ -278,7 +322,7 @@ def smooth_light(
     identity: np.ndarray | None = None,
     shadow_ratio: float | None = None,
     block_rows: int | None = None,
-    creases: Creases | None = None,
+    candidates: LineCandidates | None = None,
 ) -> np.ndarray:
     """The light averaged over a (2r + 1)^2 box of connected pixels (rows, then columns).
 
@@ -293,24 +337,24 @@ def smooth_light(
     block_rows : work through blocks of this many rows (each read with the rows its
         boxes and tests reach), so that temporaries stay in cache; the result is the
         same.  None: all rows at once.
-    creases : a :class:`Creases` to fill with the pairs of foreground neighbours whose
-        normals turn (done once the call returns; left as it was when ``radius`` is 0).
+    candidates : a :class:`LineCandidates` to fill with the pairs of foreground neighbours the
+        lines test (done once the call returns; left as it was when ``radius`` is 0).
 
     Returns float32 of the shape of ``light``; background pixels are 0.
     """
     if radius <= 0:
         return light
-    if creases is not None and creases.done:
-        creases = None  # filled already
+    if candidates is not None and candidates.done:
+        candidates = None  # filled already
     smoothed = _smooth_light(light, radius, foreground, depth, normal, identity, shadow_ratio, block_rows,
-                             None if creases is None else (creases, (0, 0), (0, foreground.shape[0])))
-    if creases is not None:
-        creases.done = True
+                             None if candidates is None else (candidates, (0, 0), (0, foreground.shape[0])))
+    if candidates is not None:
+        candidates.done = True
     return smoothed
 
 
-def _smooth_light(light, radius, foreground, depth, normal, identity, shadow_ratio, block_rows, creases):
-    """:func:`smooth_light`; ``creases``: None or (collector, origin of these arrays in its picture,
+def _smooth_light(light, radius, foreground, depth, normal, identity, shadow_ratio, block_rows, found):
+    """:func:`smooth_light`; ``found``: None or (collector, origin of these arrays in its picture,
     rows of these arrays it takes from them).
 
     Each block of ``block_rows`` rows (all rows when None), read with the rows its boxes and
@@ -321,7 +365,7 @@ def _smooth_light(light, radius, foreground, depth, normal, identity, shadow_rat
     reach = radius + _MARGIN  # rows a box reaches, and the depth test's steps beyond its links
     height, width = foreground.shape
     if shadow_ratio is not None:  # the shadow test reads the light smoothed along rows: all at once
-        return _smooth_window(light, radius, foreground, depth, normal, identity, shadow_ratio, creases,
+        return _smooth_window(light, radius, foreground, depth, normal, identity, shadow_ratio, found,
                               _columns(foreground, width))
     if block_rows is None or height <= block_rows + 2 * reach:
         block_rows = height
@@ -342,8 +386,8 @@ def _smooth_light(light, radius, foreground, depth, normal, identity, shadow_rat
             piece_bottom = height if piece_high == height else min(piece_high + reach, bottom)
             window = slice(piece_top, piece_bottom)
             part = None
-            if creases is not None:
-                collector, (row, column), _ = creases
+            if found is not None:
+                collector, (row, column), _ = found
                 part = (collector, (row + piece_top, column), (piece_low - piece_top, piece_high - piece_top))
             smoothed = _smooth_window(light[window], radius, foreground[window], depth[window], normal[window],
                                       None if identity is None else identity[window], None, part, columns)
@@ -363,7 +407,7 @@ def _columns(foreground: np.ndarray, width: int) -> tuple[int, int] | None:
     return left, right
 
 
-def _smooth_window(light, radius, foreground, depth, normal, identity, shadow_ratio, creases, columns):
+def _smooth_window(light, radius, foreground, depth, normal, identity, shadow_ratio, found, columns):
     """The smoothed light of a window of rows whose columns are cropped to ``columns`` (from
     :func:`_columns`); its rows are cropped to the foreground's (and 2 more each side)."""
     # only the foreground's bounding box and 2 pixels around it (the depth test reads the step
@@ -374,19 +418,19 @@ def _smooth_window(light, radius, foreground, depth, normal, identity, shadow_ra
         return np.zeros(light.shape, np.float32)
     top, bottom = max(rows[0] - _MARGIN, 0), min(rows[-1] + 1 + _MARGIN, height)
     left, right = columns
-    if creases is not None:
-        collector, (row, column), (low, high) = creases
-        creases = (collector, (row + top, column + left), (low - top, high - top))
+    if found is not None:
+        collector, (row, column), (low, high) = found
+        found = (collector, (row + top, column + left), (low - top, high - top))
     if (top, bottom, left, right) == (0, height, 0, width):
-        return _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio, creases)
+        return _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio, found)
     out = np.zeros(light.shape, np.float32)
     box = slice(top, bottom), slice(left, right)
     out[box] = _smooth_box(light[box], radius, foreground[box], depth[box], normal[box],
-                           None if identity is None else identity[box], shadow_ratio, creases)
+                           None if identity is None else identity[box], shadow_ratio, found)
     return out
 
 
-def _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio, creases=None):
+def _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio, found=None):
     """:func:`smooth_light` over the whole of its (cropped) arrays."""
     height, width = foreground.shape
     fg = _flat(foreground)
@@ -409,7 +453,7 @@ def _smooth_box(light, radius, foreground, depth, normal, identity, shadow_ratio
         guide = column_sum
     for axis in (1, 0):  # the second pass is guided by the light the first one smoothed
         step = 1 if axis == 1 else width
-        linked = guides.links(axis, guide, shadow_ratio, creases)
+        linked = guides.links(axis, guide, shadow_ratio, found)
         for stride, half in box_stages(radius):  # a box of 2r + 1 as boxes of 3 at growing strides
             weights, count = linked_box_weights(_strided_links(linked, stride, step), half,
                                                 stride * step, fg.size)

@@ -66,7 +66,7 @@ from .neighbours import mark_pairs, widen
 from .outlines import inner_line_pairs, outer_line_pairs, weak_threshold
 from .params import StyleParams, preset
 from .registry import style_entry
-from .smoothing import Creases
+from .smoothing import LineCandidates
 
 
 def stylize(passes: Passes, style: str | StyleParams = "toon", **overrides: Any) -> np.ndarray:
@@ -236,7 +236,7 @@ class SharedWork:
 
         Decided once per frame by stylize_many, so every strip draws alike."""
         self._cache: dict[tuple, Any] = {}
-        self._creases: Creases | None = None  # the inner lines' candidates, from the light smoothing
+        self._candidates: LineCandidates | None = None  # the lines' candidates, from the light smoothing
         self.kept_rows: slice | None = None
         """The rows of ``passes`` the picture keeps (the others are the halo, read for neighbourhoods
         only), or None for all.  A style that works pixel by pixel may leave the others' pixels
@@ -292,15 +292,20 @@ class SharedWork:
             return self._get(key, lambda: self.line_work.shading(params).rows(slice(low, high)))
         return self._get(key, lambda: shade(self.passes, mode, light_smoothing=smoothing,
                                             block_rows=STRIP_ROWS,
-                                            creases=self._creases_for(params, smoothing)))
+                                            candidates=self._candidates_for(params, smoothing)))
 
-    def _creases_for(self, params: StyleParams, smoothing: int) -> Creases | None:
-        """A collector of the inner lines' candidates for the first smoothed light (one per work):
-        the smoothing's crease test computes the normals' products the inner lines need."""
-        if smoothing <= 0 or not params.inner_lines or self._creases is not None:
+    def _candidates_for(self, params: StyleParams, smoothing: int) -> LineCandidates | None:
+        """A collector of the lines' candidates for the first smoothed light (one per work): the
+        smoothing's tests compute the normals' products, the steps in inverse depth and the object
+        ids' comparisons that the inner and outer lines need."""
+        if smoothing <= 0 or self._candidates is not None:
             return None
-        self._creases = Creases(_widest(params.normal_threshold, _inner_key(params)[2]), self.passes.shape)
-        return self._creases
+        self._candidates = LineCandidates(
+            self.passes.shape,
+            crease_threshold=_widest(params.normal_threshold, _inner_key(params)[2]) if params.inner_lines else None,
+            depth_threshold=params.depth_threshold if params.depth_threshold_mode == "relative" else None,
+            identity_changes=params.object_lines and self.passes.object_id is not None)
+        return self._candidates
 
     def antialiased(self, params: StyleParams) -> bool:
         """Whether the style's lines carry fractional coverage (not in the debug view)."""
@@ -326,7 +331,22 @@ class SharedWork:
             threshold=params.depth_threshold,
             mode=params.depth_threshold_mode,
             identities=tuple(identities),
+            **self._outer_candidates(params, identities),
         ))
+
+    def _outer_candidates(self, params: StyleParams, identities: list) -> dict:
+        """The outer lines' candidates and object changes the light smoothing found, where it has run
+        with the same threshold (``outer_line_pairs``' ``candidates`` and ``changes``)."""
+        found = self._candidates
+        if found is None or not found.done:
+            return {}
+        known = {}
+        if params.depth_threshold_mode == "relative" and found.depth_threshold == np.float32(params.depth_threshold):
+            known["candidates"] = found.pairs("steps")
+        if found.identity_changes:  # the smoothing's identity is the object id (identity_of)
+            known["changes"] = tuple(found.pairs("changes") if ids is self.passes.object_id else None
+                                     for ids in identities)
+        return known
 
     def inner_pairs(self, params: StyleParams) -> dict:
         """Pairs crossing an inner line (creases, with hysteresis)."""
@@ -347,10 +367,10 @@ class SharedWork:
 
     def _inner_candidates(self, threshold: float, weak: float | None) -> dict | None:
         """The inner lines' candidates the light smoothing found, if it has run with a wide enough test."""
-        creases = self._creases
-        if creases is None or creases.pairs() is None:
+        found = self._candidates
+        if found is None or found.pairs("creases") is None:
             return None
-        return creases.pairs() if np.float32(_widest(threshold, weak)) <= creases.threshold else None
+        return found.pairs("creases") if np.float32(_widest(threshold, weak)) <= found.crease_threshold else None
 
     def _coverage(self, pairs: dict, width: int, antialias: bool, centre: str, positions=None) -> np.ndarray:
         if antialias:
