@@ -128,6 +128,7 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
     # strip reads its rows: their cost follows the lines' length, so strips would only repeat the
     # rows their windows overlap (and inner lines with hysteresis depend on whole lines anyway)
     whole = SharedWork(passes.crop(rows, cols), alpha_coverage=alpha_coverage)
+    whole.line_plan = _line_plan(resolved.values())
     buffer = np.empty((min(STRIP_ROWS + 2 * halo, rows.stop - rows.start), cols.stop - cols.start, 4), np.float32)
     for start in range(rows.start, rows.stop, STRIP_ROWS):
         stop = min(start + STRIP_ROWS, rows.stop)
@@ -184,6 +185,22 @@ def _inner_key(params: StyleParams) -> tuple:
     return ("inner pairs", params.normal_threshold, weak)
 
 
+def _line_plan(styles) -> dict:
+    """What the light smoothing collects for the lines of these styles' parameters
+    (:class:`~toon_core.styles.smoothing.LineCandidates`): the creases below the widest inner-line
+    threshold of those with inner lines (none if none has), the steps at the first relative depth
+    threshold, the object changes if any draws object lines.  (The style, not the parameters it
+    first asks for the shading with, decides: sketch's toon picture has no lines of its own.)"""
+    styles = list(styles)
+    inner = [_widest(p.normal_threshold, _inner_key(p)[2]) for p in styles if p.inner_lines]
+    relative = [p.depth_threshold for p in styles if p.depth_threshold_mode == "relative"]
+    return {
+        "crease_threshold": max(inner) if inner else None,
+        "depth_threshold": relative[0] if relative else None,
+        "object_lines": any(p.object_lines for p in styles),
+    }
+
+
 def _widest(threshold: float, weak: float | None) -> float:
     """The cosine below which a pair may belong to an inner line (as ``inner_line_pairs`` decides)."""
     return weak if weak is not None and weak > threshold else threshold
@@ -237,6 +254,9 @@ class SharedWork:
         Decided once per frame by stylize_many, so every strip draws alike."""
         self._cache: dict[tuple, Any] = {}
         self._candidates: LineCandidates | None = None  # the lines' candidates, from the light smoothing
+        self.line_plan: dict | None = None
+        """What the light smoothing collects for the lines (see :func:`_line_plan`); None: what the
+        style that first asks for the shading needs."""
         self.kept_rows: slice | None = None
         """The rows of ``passes`` the picture keeps (the others are the halo, read for neighbourhoods
         only), or None for all.  A style that works pixel by pixel may leave the others' pixels
@@ -300,11 +320,10 @@ class SharedWork:
         ids' comparisons that the inner and outer lines need."""
         if smoothing <= 0 or self._candidates is not None:
             return None
-        self._candidates = LineCandidates(
-            self.passes.shape,
-            crease_threshold=_widest(params.normal_threshold, _inner_key(params)[2]) if params.inner_lines else None,
-            depth_threshold=params.depth_threshold if params.depth_threshold_mode == "relative" else None,
-            identity_changes=params.object_lines and self.passes.object_id is not None)
+        plan = self.line_plan or _line_plan([params])
+        self._candidates = LineCandidates(self.passes.shape, crease_threshold=plan["crease_threshold"],
+                                          depth_threshold=plan["depth_threshold"],
+                                          identity_changes=plan["object_lines"] and self.passes.object_id is not None)
         return self._candidates
 
     def antialiased(self, params: StyleParams) -> bool:
