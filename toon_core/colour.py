@@ -10,12 +10,32 @@ import numpy as np
 LUMINANCE_WEIGHTS = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 
 
+_CHUNK_PIXELS = 32768
+"""Pixels per chunk of rows in :func:`luminance` (its temporary stays in L1/L2)."""
+
+
 def luminance(rgb: np.ndarray) -> np.ndarray:
     """(..., 3) linear RGB -> (...) relative luminance (BT.709 weights)."""
     rgb = np.asarray(rgb, dtype=np.float32)
-    out = rgb[..., 0] * LUMINANCE_WEIGHTS[0]
-    out += rgb[..., 1] * LUMINANCE_WEIGHTS[1]
-    out += rgb[..., 2] * LUMINANCE_WEIGHTS[2]
+    if rgb.ndim < 2:  # one colour: a scalar
+        out = rgb[..., 0] * LUMINANCE_WEIGHTS[0]
+        out += rgb[..., 1] * LUMINANCE_WEIGHTS[1]
+        out += rgb[..., 2] * LUMINANCE_WEIGHTS[2]
+        return out
+    out = np.empty(rgb.shape[:-1], np.float32)
+    rows = max(1, _CHUNK_PIXELS // max(int(np.prod(out.shape[1:])), 1))  # chunks of rows: temporaries stay in cache
+    work = np.empty(out[:rows].shape, np.float32)
+    for low in range(0, out.shape[0], rows):
+        part = out[low:low + rows]
+        _luminance_into(rgb[low:low + rows], part, work[:part.shape[0]])
+    return out
+
+
+def _luminance_into(rgb: np.ndarray, out: np.ndarray, work: np.ndarray | None) -> np.ndarray:
+    """``out`` = the luminance of ``rgb``, with ``work`` (``out``'s shape) as scratch."""
+    np.multiply(rgb[..., 0], LUMINANCE_WEIGHTS[0], out=out)
+    out += np.multiply(rgb[..., 1], LUMINANCE_WEIGHTS[1], out=work)
+    out += np.multiply(rgb[..., 2], LUMINANCE_WEIGHTS[2], out=work)
     return out
 
 

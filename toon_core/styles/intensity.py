@@ -183,13 +183,8 @@ class Shading:
 
 
 def _luminance_in_blocks(rgb: np.ndarray, block_rows: int | None) -> np.ndarray:
-    """:func:`luminance` of (H, W, 3) ``rgb``, a block of rows at a time (temporaries stay in cache)."""
-    if block_rows is None or rgb.shape[0] <= block_rows:
-        return luminance(rgb)
-    out = np.empty(rgb.shape[:2], np.float32)
-    for low in range(0, rgb.shape[0], block_rows):
-        out[low:low + block_rows] = luminance(rgb[low:low + block_rows])
-    return out
+    """:func:`luminance` of (H, W, 3) ``rgb`` (which works in chunks of rows itself: temporaries stay in cache)."""
+    return luminance(rgb)
 
 
 def shade(passes: Passes, shading: str, *, light_smoothing: int = 0, block_rows: int | None = None,
