@@ -127,11 +127,18 @@ class Passes:
         Where alpha exists, alpha >= 0.5; otherwise depth finite and below 1e9
         and a non-zero normal.  NaN and inf are background either way.
         """
-        depth_ok = np.isfinite(self.depth) & (self.depth < BACKGROUND_DEPTH)
-        if self.alpha is not None:
-            mask = (self.alpha >= 0.5) & depth_ok
-        else:
-            mask = depth_ok & np.any(self.normal != 0, axis=-1)
+        depth, alpha, normal = self.depth, self.alpha, self.normal
+        height, width = depth.shape
+        mask = np.empty((height, width), bool)
+        rows = max(1, 32768 // max(width, 1))  # blocks of rows: the temporaries stay in cache
+        for low in range(0, height, rows):
+            block = slice(low, low + rows)
+            part = np.less(depth[block], np.float32(BACKGROUND_DEPTH), out=mask[block])
+            part &= np.isfinite(depth[block])
+            if alpha is not None:
+                part &= alpha[block] >= 0.5
+            else:  # a non-zero normal
+                part &= (normal[block, :, 0] != 0) | (normal[block, :, 1] != 0) | (normal[block, :, 2] != 0)
         mask.setflags(write=False)
         return mask
 
