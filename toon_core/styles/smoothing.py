@@ -311,6 +311,10 @@ def block_rows_for(width: int) -> int:
 _MARGIN = 2
 """Pixels of background kept around the foreground's bounding box (the links' tests read 2 a side)."""
 
+_PIECE_MARGIN = 1
+"""Rows beyond a box's reach that a piece of a block is read with: a link's depth test reads the
+step before and after it (a block reads :data:`_MARGIN`, which also decides its column crop)."""
+
 
 def smooth_light(
     light: np.ndarray,
@@ -382,8 +386,8 @@ def _smooth_light(light, radius, foreground, depth, normal, identity, shadow_rat
         piece_rows = -(-(high - low) // pieces)  # even pieces
         for piece_low in range(low, high, piece_rows):
             piece_high = min(piece_low + piece_rows, high)
-            piece_top = 0 if piece_low == 0 else max(piece_low - reach, top)
-            piece_bottom = height if piece_high == height else min(piece_high + reach, bottom)
+            piece_top = 0 if piece_low == 0 else max(piece_low - radius - _PIECE_MARGIN, top)
+            piece_bottom = height if piece_high == height else min(piece_high + radius + _PIECE_MARGIN, bottom)
             window = slice(piece_top, piece_bottom)
             part = None
             if found is not None:
