@@ -225,14 +225,24 @@ def test_the_pairs_collected_while_smoothing_are_the_lines_candidates_and_give_t
 
 def test_blocks_of_rows_and_their_pieces_give_the_light_smoothed_all_at_once(monkeypatch):
     from toon_core.styles import smoothing
-    from toon_core.styles.smoothing import block_rows_for
 
-    passes = sphere_on_floor(2048, 240, noise_seed=4, textured=True)
-    assert block_rows_for(2048) < 100  # pieces of fewer rows than the picture and the blocks below
-    pieces = {block_rows: smoothed(passes, 4, light=passes.light[..., 0], block_rows=block_rows)
-              for block_rows in (None, 16, 40, 128)}
+    # depth jumps, creases and holes every few pixels: every link's depth test reads the steps beside it
+    rng = np.random.default_rng(3)
+    height, width = 300, 700
+    depth = (5 + rng.random((height, width)) * 0.02).astype(np.float32)
+    jumps = rng.random((height, width)) < 0.05
+    depth[jumps] *= rng.choice([1.02, 1.05, 1.3, 0.97], size=int(jumps.sum())).astype(np.float32)
+    depth[rng.random((height, width)) < 0.02] = 1e10
+    normal = np.zeros((height, width, 3), np.float32)
+    normal[..., 2] = 1
+    normal[rng.random((height, width)) < 0.05, 0] = 0.6
+    light = rng.random((height, width, 3)).astype(np.float32)
+    passes = toon_core.Passes(depth=depth, normal=normal, albedo=light, light=light)
+    monkeypatch.setattr(smoothing, "BLOCK_PIXELS", width * 16)  # pieces of 16 rows
+    pieces = {block_rows: smoothed(passes, 4, light=light[..., 0], block_rows=block_rows)
+              for block_rows in (None, 40, 128)}
     monkeypatch.setattr(smoothing, "BLOCK_PIXELS", 1 << 30)  # one piece: all rows at once
-    whole = smoothed(passes, 4, light=passes.light[..., 0])
-    assert np.count_nonzero(whole != passes.light[..., 0] * passes.foreground) > 0.5 * passes.foreground.sum()
-    for block_rows, light in pieces.items():
-        assert np.array_equal(light, whole), block_rows
+    whole = smoothed(passes, 4, light=light[..., 0])
+    assert np.count_nonzero(whole != light[..., 0] * passes.foreground) > 0.5 * passes.foreground.sum()
+    for block_rows, smoothed_light in pieces.items():
+        assert np.array_equal(smoothed_light, whole), block_rows
