@@ -159,3 +159,26 @@ def test_anti_aliased_lines_carry_line_width_pixels_of_ink_a_quarter_pixel_on_th
     assert centre == pytest.approx(7.5 - 0.25, abs=1e-5)
     assert ((ink > 0) & (ink < 1)).sum() == 2  # soft on both sides, solid between
     assert np.all(rgba[:, :, :3] == rgba[H // 2, :, :3]), "the same in every row"
+
+
+def test_line_pairs_say_which_pairs_they_cross_and_anti_aliasing_gives_the_same_coverage_from_them():
+    from toon_core.styles import antialias
+    from toon_core.styles.outlines import inner_line_pairs, outer_line_pairs, silhouette_pairs
+    from toon_core.synthetic import sphere_on_floor
+
+    passes = sphere_on_floor(160, 96, noise_seed=3)
+    fg = passes.foreground
+    silhouettes = silhouette_pairs(fg)
+    for axis in (0, 1):
+        a, b = (fg[:-1], fg[1:]) if axis == 0 else (fg[:, :-1], fg[:, 1:])
+        assert np.array_equal(silhouettes[axis], np.flatnonzero(a ^ b)) and silhouettes[axis].size > 50
+    outer = outer_line_pairs(passes.depth, fg, identities=(passes.object_id,))
+    inner = inner_line_pairs(passes.normal, fg, depth=passes.depth, threshold=0.95)
+    assert outer_line_pairs(passes.depth, fg, identities=(passes.object_id,), silhouettes=silhouettes).keys() == {0, 1}
+    for pairs in (outer, inner):
+        for axis in (0, 1):
+            assert np.array_equal(pairs.crossed[axis], np.flatnonzero(pairs[axis][0] | pairs[axis][1]))
+        for width in (1, 2):
+            given = antialias.line_coverage(fg.shape, pairs, width, crossed=pairs.crossed)
+            assert given.max() > 0.5 and np.array_equal(given, antialias.line_coverage(fg.shape, dict(pairs), width))
+    assert np.array_equal(antialias.foreground_coverage(fg, silhouettes=silhouettes), antialias.foreground_coverage(fg))

@@ -66,15 +66,25 @@ def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre:
     return distance
 
 
-def _crossings(shape, pairs, centre, positions):
-    """The crossing pairs as lists: axis, row and column of the pair, offset towards its second pixel."""
+def _crossings(shape, pairs, centre, positions, crossed=None):
+    """The crossing pairs as lists: axis, row and column of the pair, offset towards its second pixel.
+
+    ``crossed``: ``{axis: flat indices of the pairs with a mark}``, increasing, if known (then
+    ``pairs`` may be None: every first pixel marked, as in a silhouette's ``(a ^ b, 0)``)."""
     toward = np.float32(_TOWARD_MARK[centre] if isinstance(centre, str) else float(centre))
     axes, rows, cols, offsets = [], [], [], []
     for axis in nb.AXES:
-        mark_a, mark_b = pairs[axis]
-        flat = np.flatnonzero(mark_a | mark_b)  # (much faster than np.nonzero in 2-D)
-        i, j = np.divmod(flat, mark_a.shape[1])
-        t = (mark_b.reshape(-1)[flat].astype(np.float32) - mark_a.reshape(-1)[flat].astype(np.float32)) * toward
+        if pairs is None:
+            flat = crossed[axis]
+            marked_a, marked_b = np.ones(flat.size, bool), np.zeros(flat.size, bool)
+            pair_width = shape[1] - axis
+        else:
+            mark_a, mark_b = pairs[axis]
+            flat = np.flatnonzero(mark_a | mark_b) if crossed is None else crossed[axis]  # (faster than 2-D nonzero)
+            marked_a, marked_b = mark_a.reshape(-1)[flat], mark_b.reshape(-1)[flat]
+            pair_width = mark_a.shape[1]
+        i, j = np.divmod(flat, pair_width)
+        t = (marked_b.astype(np.float32) - marked_a.astype(np.float32)) * toward
         if positions is not None:
             t += np.clip(positions(axis, flat), np.float32(-0.5), np.float32(0.5))
         axes.append(np.full(i.size, axis, np.int8))
@@ -124,15 +134,15 @@ def _scatter(target: np.ndarray, groups, combine) -> None:
         flat[index] = combine(flat[index], values)
 
 
-def _distance_groups(shape, pairs, *, within, centre, smooth, positions):
+def _distance_groups(shape, pairs, *, within, centre, smooth, positions, crossed=None):
     """The pixels near the line and their distances to it, as a list of (flat indices, distances)
     groups, one per probe offset from the cells: distinct pixels within a group; a pixel may be in
-    several groups (take the least distance)."""
+    several groups (take the least distance).  ``crossed``: see :func:`_crossings`."""
     height, width = shape
     if height < 2 or width < 2:  # no cells: the marked pixels themselves
         marked = np.flatnonzero(nb.mark_pairs(shape, pairs))
         return [(marked, np.zeros(marked.size, np.float32))]
-    axis, rows, cols, t = _crossings(shape, pairs, centre, positions)
+    axis, rows, cols, t = _crossings(shape, pairs, centre, positions, crossed)
     if rows.size == 0:
         return []
     ci, cj, side_crossing = _cells(shape, axis, rows, cols)
@@ -280,26 +290,35 @@ def coverage_of_distance(distance: np.ndarray, width: float) -> np.ndarray:
 
 
 def line_coverage(shape: tuple[int, int], pairs: dict, width: float, *, centre: str = "edge",
-                  positions=None) -> np.ndarray:
-    """(H, W) float32 coverage in [0, 1] of the line the marked pairs cross, ``width`` pixels wide."""
-    groups = _distance_groups(shape, pairs, within=width / 2 + 0.5, centre=centre, smooth=True, positions=positions)
+                  positions=None, crossed: dict | None = None) -> np.ndarray:
+    """(H, W) float32 coverage in [0, 1] of the line the marked pairs cross, ``width`` pixels wide.
+
+    ``crossed``: optional ``{axis: flat indices of the pairs with a mark}``, increasing, when known
+    (``Pairs.crossed`` of :mod:`toon_core.styles.outlines`): the pair images are not searched."""
+    groups = _distance_groups(shape, pairs, within=width / 2 + 0.5, centre=centre, smooth=True, positions=positions,
+                              crossed=crossed)
     cover = np.zeros(shape, np.float32)
     _scatter(cover, [(index, coverage_of_distance(near, width)) for index, near in groups], np.maximum)
     return cover
 
 
-def foreground_coverage(foreground: np.ndarray) -> np.ndarray:
+def foreground_coverage(foreground: np.ndarray, *, silhouettes: dict | None = None) -> np.ndarray:
     """(H, W) float32 coverage of the foreground with its silhouettes anti-aliased.
 
     The silhouette is the polyline through the midpoints between foreground and
     background pixels; a pixel's coverage is 0.5 plus (inside) or minus
-    (outside) its distance to it, clipped to [0, 1].
+    (outside) its distance to it, clipped to [0, 1].  ``silhouettes``: optional
+    :func:`toon_core.styles.outlines.silhouette_pairs` of ``foreground``, if known.
     """
-    pairs = {}
-    for axis in nb.AXES:
-        a, b = nb.first(foreground, axis), nb.second(foreground, axis)
-        pairs[axis] = (a ^ b, np.zeros_like(a))
-    groups = _distance_groups(foreground.shape, pairs, within=0.5, centre="midpoint", smooth=True, positions=None)
+    pairs = None
+    if silhouettes is None or min(foreground.shape) < 2:
+        pairs = {}
+        for axis in nb.AXES:
+            a, b = nb.first(foreground, axis), nb.second(foreground, axis)
+            pairs[axis] = (a ^ b, np.zeros_like(a))
+        silhouettes = None
+    groups = _distance_groups(foreground.shape, pairs, within=0.5, centre="midpoint", smooth=True, positions=None,
+                              crossed=silhouettes)
     # clip(0.5 +- d) is monotone in d: the least distance of a pixel gives its smallest coverage
     # inside (from 1) and its largest outside (from 0), so no (H, W) array of distances is needed
     cover = foreground.astype(np.float32)

@@ -39,7 +39,8 @@ def outer_line_pairs(
     identities: tuple[np.ndarray, ...] = (),
     candidates: dict[int, np.ndarray] | None = None,
     changes: tuple[dict[int, np.ndarray] | None, ...] | None = None,
-) -> dict:
+    silhouettes: dict[int, np.ndarray] | None = None,
+) -> "Pairs":
     """Pairs crossing an outer line: where depth jumps, at every foreground/background
     boundary, and where an identity (object, material) changes.
 
@@ -58,8 +59,11 @@ def outer_line_pairs(
         ``threshold`` times the smaller inverse depth, e.g. from the light smoothing, which
         computes the same steps (:class:`toon_core.styles.smoothing.LineCandidates`).
     changes : optional, one per identity: None or ``{axis: flat pair indices}`` of the pairs of
-        foreground pixels whose ids differ.  With these given, the picture is not searched for
-        them; the result is the same.
+        foreground pixels whose ids differ.
+    silhouettes : optional :func:`silhouette_pairs` of ``foreground``.  With these given, the
+        picture is not searched for them; the result is the same.
+
+    Returns a :class:`Pairs` (its ``crossed`` set).
 
     A jump counts only when it cannot be explained by continuing the surface on
     either side of the pair (linear extrapolation, in inverse depth for relative
@@ -80,6 +84,8 @@ def outer_line_pairs(
     searched = [ids for ids, given in zip(identities, known) if given is None]
     found = {axis: [] for axis in nb.AXES}
     changed_pairs = {axis: [given[axis] for given in known if given is not None] for axis in nb.AXES}
+    if silhouettes is None:
+        silhouettes = silhouette_pairs(foreground)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for low, high, end in _row_blocks(height, width) if search_steps or searched else ():
             fg = _flat_block(foreground[low:end])
@@ -109,7 +115,8 @@ def outer_line_pairs(
                     changed = ids[:n] != ids[step:n + step]
                     changed &= both
                     changed_pairs[axis].append(_pair_indices(changed, axis, width, offset))
-        pairs = {}
+        pairs = Pairs()
+        pairs.crossed = {}
         for axis in nb.AXES:
             if not search_steps:
                 flat = candidates[axis]
@@ -119,16 +126,45 @@ def outer_line_pairs(
                 depth, axis, flat, t, relative)]
             if identities and changed_pairs[axis]:
                 flat = _union(flat, np.concatenate(changed_pairs[axis]))
-            fg_a, fg_b = nb.first(foreground, axis), nb.second(foreground, axis)
-            near_a = np.greater(fg_a, fg_b)  # silhouettes: the foreground pixel of the pair
-            near_b = np.greater(fg_b, fg_a)
+            shape = (height - 1, width) if axis == 0 else (height, width - 1)
+            near_a, near_b = np.zeros(shape, bool), np.zeros(shape, bool)
+            edge = silhouettes[axis]  # silhouettes: the foreground pixel of the pair
+            (ya, xa), _ = _pair_cells(edge, axis, width)
+            first_inside = foreground[ya, xa]
+            near_a.reshape(-1)[edge[first_inside]] = True
+            near_b.reshape(-1)[edge[~first_inside]] = True
             if flat.size:
                 (ya, xa), (yb, xb) = _pair_cells(flat, axis, width)
                 first_is_nearer = depth[ya, xa] <= depth[yb, xb]
                 near_a.reshape(-1)[flat[first_is_nearer]] = True
                 near_b.reshape(-1)[flat[~first_is_nearer]] = True
             pairs[axis] = (near_a, near_b)
+            pairs.crossed[axis] = _union(edge, flat)
     return pairs
+
+
+class Pairs(dict):
+    """``{axis: (mark_first, mark_second)}`` pair images (see :mod:`toon_core.styles.neighbours`),
+    as the line effects return them, with ``crossed``: ``{axis: flat indices of the pairs with
+    either pixel marked}``, increasing (what anti-aliasing reads first,
+    :func:`toon_core.styles.antialias.line_coverage`'s ``crossed``), or None.  Valid while the
+    images are not changed."""
+
+    crossed: dict[int, np.ndarray] | None = None
+
+
+def silhouette_pairs(foreground: np.ndarray) -> dict[int, np.ndarray]:
+    """``{axis: flat indices into the pair image along axis}``, increasing, of the pairs with one
+    pixel in the foreground and one not (on flat blocks of rows, which stay in cache)."""
+    height, width = foreground.shape
+    found = {axis: [] for axis in nb.AXES}
+    for low, high, end in _row_blocks(height, width):
+        fg = _flat_block(foreground[low:end])
+        for axis in nb.AXES:
+            n, step = _flat_pairs(high - low, end - low, width, axis)
+            if n > 0:
+                found[axis].append(_pair_indices(fg[:n] ^ fg[step:n + step], axis, width, low * (width - axis)))
+    return {axis: np.concatenate(parts) if parts else np.zeros(0, np.intp) for axis, parts in found.items()}
 
 
 _BLOCK_PIXELS = 65536
@@ -252,7 +288,7 @@ def inner_line_pairs(
     threshold: float = 0.8,
     continue_threshold: float | None = None,
     candidates: dict[int, np.ndarray] | None = None,
-) -> dict:
+) -> "Pairs":
     """Pairs crossing an inner line: where neighbouring unit normals turn.
 
     Parameters
@@ -274,6 +310,8 @@ def inner_line_pairs(
         widest threshold (``continue_threshold`` with hysteresis, else ``threshold``), e.g. from
         the light smoothing's crease test (:class:`toon_core.styles.smoothing.LineCandidates`):
         then the normals are read at those pairs only.  The result is the same.
+
+    Returns a :class:`Pairs` (its ``crossed`` set).
     """
     height, width = foreground.shape
     hysteresis = continue_threshold is not None and continue_threshold > threshold
@@ -323,7 +361,8 @@ def inner_line_pairs(
             edges[axis] = flat[reached[first] | reached[second]]
     else:
         edges = {axis: flat for axis, (flat, _) in found.items()}
-    pairs = {}
+    pairs = Pairs()
+    pairs.crossed = edges
     for axis, flat in edges.items():
         shape = (height - 1, width) if axis == 0 else (height, width - 1)
         near_a, near_b = np.zeros(shape, bool), np.zeros(shape, bool)

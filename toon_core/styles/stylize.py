@@ -63,7 +63,7 @@ from .intensity import Shading, resolve_shading, shade, warn_if_uncoloured
 from .antialias import SMOOTHING_REACH, foreground_coverage, line_coverage, silhouette_positions_at
 from .compose import union
 from .neighbours import mark_pairs, widen
-from .outlines import inner_line_pairs, outer_line_pairs, weak_threshold
+from .outlines import inner_line_pairs, outer_line_pairs, silhouette_pairs, weak_threshold
 from .params import StyleParams, preset
 from .registry import style_entry
 from .smoothing import LineCandidates
@@ -350,8 +350,13 @@ class SharedWork:
             threshold=params.depth_threshold,
             mode=params.depth_threshold_mode,
             identities=tuple(identities),
+            silhouettes=self._silhouettes(),
             **self._outer_candidates(params, identities),
         ))
+
+    def _silhouettes(self) -> dict:
+        """The foreground's silhouette pairs (outer lines and the anti-aliased fill both start from them)."""
+        return self._get(("silhouettes",), lambda: silhouette_pairs(self.passes.foreground))
 
     def _outer_candidates(self, params: StyleParams, identities: list) -> dict:
         """The outer lines' candidates and object changes the light smoothing found, where it has run
@@ -393,7 +398,8 @@ class SharedWork:
 
     def _coverage(self, pairs: dict, width: int, antialias: bool, centre: str, positions=None) -> np.ndarray:
         if antialias:
-            return line_coverage(self.passes.shape, pairs, width, centre=centre, positions=positions)
+            return line_coverage(self.passes.shape, pairs, width, centre=centre, positions=positions,
+                                 crossed=getattr(pairs, "crossed", None))
         return widen(mark_pairs(self.passes.shape, pairs), width)
 
     def outer(self, params: StyleParams, *, antialias: bool | None = None) -> np.ndarray:
@@ -437,7 +443,7 @@ class SharedWork:
     def _fill(self) -> np.ndarray:
         foreground = self.passes.foreground
         if not self.alpha_coverage:
-            return foreground_coverage(foreground)
+            return foreground_coverage(foreground, silhouettes=self._silhouettes())
         alpha = np.clip(self.passes.alpha, np.float32(0), np.float32(1))
         inside = np.maximum(alpha, np.float32(0.5))
         outside = np.minimum(alpha, np.float32(0.499))
