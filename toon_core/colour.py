@@ -14,15 +14,19 @@ _CHUNK_PIXELS = 32768
 """Pixels per chunk of rows in :func:`luminance` (its temporary stays in L1/L2)."""
 
 
-def luminance(rgb: np.ndarray) -> np.ndarray:
-    """(..., 3) linear RGB -> (...) relative luminance (BT.709 weights)."""
+def luminance(rgb: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+    """(..., 3) linear RGB -> (...) relative luminance (BT.709 weights), into ``out`` if given
+    (float32, of shape ``rgb.shape[:-1]``)."""
     rgb = np.asarray(rgb, dtype=np.float32)
-    if rgb.ndim < 2:  # one colour: a scalar
+    if rgb.ndim < 2 and out is None:  # one colour: a scalar
         out = rgb[..., 0] * LUMINANCE_WEIGHTS[0]
         out += rgb[..., 1] * LUMINANCE_WEIGHTS[1]
         out += rgb[..., 2] * LUMINANCE_WEIGHTS[2]
         return out
-    out = np.empty(rgb.shape[:-1], np.float32)
+    if out is None:
+        out = np.empty(rgb.shape[:-1], np.float32)
+    if out.ndim == 0:
+        return _luminance_into(rgb, out, None)
     rows = max(1, _CHUNK_PIXELS // max(int(np.prod(out.shape[1:])), 1))  # chunks of rows: temporaries stay in cache
     work = np.empty(out[:rows].shape, np.float32)
     for low in range(0, out.shape[0], rows):
@@ -64,6 +68,11 @@ def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndar
     float64, and together cost about 60 % of ``np.power`` or of roots.
     ``out``, if given, receives the result (it may be a strided view).
     """
+    if out is not None and out.flags.c_contiguous and out.ndim > 0 and out.dtype == np.float32 and \
+            np.asarray(linear).dtype == np.float32:  # clipped and encoded in ``out`` itself
+        np.fmax(linear, np.float32(0), out=out)
+        np.fmin(out, np.float32(1), out=out)
+        return encode_in_place(out, np.empty_like(out))
     x = _clip_unit(linear)
     if x.ndim == 0:
         return srgb_encode(x.reshape(1))[0]

@@ -43,3 +43,19 @@ def test_strips_change_nothing_with_object_ids_noise_and_partial_alpha(monkeypat
     strips = toon_core.stylize_many(passes, styles)
     for name in styles:
         np.testing.assert_array_equal(strips[name], whole[name], err_msg=name)
+
+
+@pytest.mark.parametrize("emissive", [False, True])
+@pytest.mark.parametrize("mode", ["scene", "flat"])
+def test_overlapping_parts_of_a_shading_asked_in_order_give_the_rows_of_the_whole(mode, emissive):
+    from toon_core.styles.intensity import shade
+
+    passes = sphere_on_floor(120, 90, noise_seed=2, textured=True, emissive=emissive)
+    whole = shade(passes, mode, light_smoothing=3)
+    reference = shade(passes, mode, light_smoothing=3)
+    names = ("surface_luminance", "lit_luminance", "intensity")
+    # strips with halos (each overlaps the one before), then a part out of order, then one inside another
+    for rows in (slice(0, 30), slice(20, 55), slice(45, 90), slice(10, 40), slice(15, 25)):
+        part = whole.rows(rows)
+        for name in reversed(names):  # intensity first: it asks for the others
+            np.testing.assert_array_equal(getattr(part, name), getattr(reference, name)[rows], err_msg=f"{name} {rows}")

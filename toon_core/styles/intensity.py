@@ -106,9 +106,33 @@ class Shading:
             return self.passes.albedo
         return self.passes.albedo + np.fmax(self.emission, np.float32(0))
 
+    def _reusing(self, name: str, compute) -> np.ndarray:
+        """An (h, W) float32 per-pixel result: ``compute(rows, out)`` fills ``out`` with its
+        ``rows`` (a slice of this shading's rows).  For a part of a shading, the rows it shares
+        with the previous part asked for ``name`` are taken from that part's result.
+
+        Strips of a frame are parts whose rows overlap (their halos) and come in order, so each
+        row is computed once.  Not under headlight shading (its camera normals come from a
+        matrix product, whose rounding may depend on the rows)."""
+        height, width = self.passes.shape
+        value = np.empty((height, width), np.float32)
+        if self._whole is None or self.mode == "headlight":
+            return compute(slice(0, height), value)
+        whole, rows = self._whole
+        start, stop, _ = rows.indices(whole.passes.shape[0])
+        last = whole.__dict__.setdefault("_last_rows", {}).get(name)
+        if last is not None and last[0] < start < last[1] < stop:
+            low, high, previous = last
+            value[:high - start] = previous[start - low:]
+            compute(slice(high - start, height), value[high - start:])
+        else:
+            compute(slice(0, height), value)
+        whole._last_rows[name] = (start, stop, value)
+        return value
+
     @cached_property
     def surface_luminance(self) -> np.ndarray:
-        return luminance(self.surface)
+        return self._reusing("surface_luminance", lambda rows, out: luminance(self.surface[rows], out=out))
 
     @cached_property
     def _diffuse_level(self) -> np.ndarray:
@@ -133,11 +157,12 @@ class Shading:
 
     @cached_property
     def lit_luminance(self) -> np.ndarray:
-        return self.surface_luminance * self.light_level
+        return self._reusing("lit_luminance", lambda rows, out: np.multiply(
+            self.surface_luminance[rows], self.light_level[rows], out=out))
 
     @cached_property
     def intensity(self) -> np.ndarray:
-        return srgb_encode(self.lit_luminance)
+        return self._reusing("intensity", lambda rows, out: srgb_encode(self.lit_luminance[rows], out=out))
 
     @cached_property
     def lit_colour(self) -> np.ndarray:
