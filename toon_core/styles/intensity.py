@@ -187,7 +187,7 @@ class Shading:
         if self._whole is not None:
             whole, rows = self._whole
             return whole._smoothed_light_luminance[rows]
-        return self._smoothed(_luminance_in_blocks(self.passes.light, self.block_rows))
+        return self._smoothed(luminance(self.passes.light))  # (in chunks of rows: temporaries stay in cache)
 
     @cached_property
     def _smoothed_light(self) -> np.ndarray:
@@ -205,11 +205,6 @@ class Shading:
                             depth=passes.depth, normal=passes.normal,
                             identity=identity_of(passes.object_id, passes.object_index),
                             block_rows=self.block_rows, candidates=self.candidates)
-
-
-def _luminance_in_blocks(rgb: np.ndarray, block_rows: int | None) -> np.ndarray:
-    """:func:`luminance` of (H, W, 3) ``rgb`` (which works in chunks of rows itself: temporaries stay in cache)."""
-    return luminance(rgb)
 
 
 def shade(passes: Passes, shading: str, *, light_smoothing: int = 0, block_rows: int | None = None,
