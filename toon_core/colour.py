@@ -57,7 +57,7 @@ def _clip_unit(x: np.ndarray) -> np.ndarray:
     out = np.fmax(np.asarray(x, dtype=np.float32), np.float32(0))
     if out.ndim == 0:
         return np.asarray(np.fmin(out, np.float32(1)))
-    return np.fmin(out, np.float32(1), out=out)
+    return np.clip(out, _NEGATIVE_INFINITY, np.float32(1), out=out)  # = fmin here (no NaN left), faster
 
 
 def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
@@ -71,7 +71,7 @@ def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndar
     if out is not None and out.flags.c_contiguous and out.ndim > 0 and out.dtype == np.float32 and \
             np.asarray(linear).dtype == np.float32:  # clipped and encoded in ``out`` itself
         np.fmax(linear, np.float32(0), out=out)
-        np.fmin(out, np.float32(1), out=out)
+        np.clip(out, _NEGATIVE_INFINITY, np.float32(1), out=out)
         return encode_in_place(out, np.empty_like(out))
     x = _clip_unit(linear)
     if x.ndim == 0:
@@ -80,6 +80,8 @@ def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndar
 
 
 _LINEAR_END = np.float32(0.0031308)
+_INFINITY, _NEGATIVE_INFINITY = np.float32(np.inf), np.float32(-np.inf)
+"""Bounds for np.clip, which with a scalar bound runs faster than np.maximum / np.minimum with one (same values)."""
 _LOG2_SCALE = np.float32(np.log2(1.055))
 
 
@@ -104,9 +106,9 @@ def encode_in_place(x: np.ndarray, work: np.ndarray, *, out: np.ndarray | None =
     Both pieces of the curve at once, without a mask: with t = 0.0031308, where
     the pieces meet (to 3e-8), encode(x) = power(max(x, t)) - power(t) + 12.92 min(x, t).
     """
-    _power_part(np.maximum(x, _LINEAR_END, out=work))
+    _power_part(np.clip(x, _LINEAR_END, _INFINITY, out=work))  # max(x, t)
     work -= _POWER_AT_LINEAR_END
-    np.minimum(x, _LINEAR_END, out=x)
+    np.clip(x, _NEGATIVE_INFINITY, _LINEAR_END, out=x)  # min(x, t)
     x *= np.float32(12.92)
     x += work
     if out is None:
