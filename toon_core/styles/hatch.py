@@ -458,7 +458,8 @@ class SurfaceFrame:
             slope = pick.choose(slopes[first], slopes[second])
             offset = pick.choose(offsets[first], offsets[second])
             coordinate = np.multiply(z, slope)
-            coordinate += offset
+            if not (np.isscalar(offset) and offset == 0):  # (a camera at the origin: no offset)
+                coordinate += offset
             if self.separable:  # d/dcolumn = z_cols A + (z sax + sbx) R0, d/drow = z_rows A + (z say + sby) R1
                 r0 = pick.choose(np.float32(r[0, first]), np.float32(r[0, second]))
                 r1 = pick.choose(np.float32(r[1, first]), np.float32(r[1, second]))
@@ -475,20 +476,12 @@ class SurfaceFrame:
                 rws = z_rows * slope + (z * axr + bxr) * r0 + (z * ayr + byr) * r1
             frame.append((coordinate, cols, rws))
         for (coordinate, cols, rws), flip in zip(frame, (flip_u, flip_v)):
-            if flip.any():  # the frame's signs
-                signs = np.float32(-1) if flip.all() else _signs(flip)
-                coordinate *= signs
-                cols *= signs
-                rws *= signs
+            if flip.any():  # the frame's signs: the sign bits flipped where ``flip``
+                sign = np.left_shift(flip.astype(np.int32), np.int32(31))
+                for values in (coordinate, cols, rws):
+                    np.bitwise_xor(values.view(np.int32), sign, out=values.view(np.int32))
         (u, uc, ur), (v, vc, vr) = frame
         return u, v, uc, ur, vc, vr
-
-
-def _signs(flip: np.ndarray) -> np.ndarray:
-    """-1 where ``flip``, else 1 (float32)."""
-    signs = np.multiply(flip, np.float32(-2), dtype=np.float32)
-    signs += np.float32(1)
-    return signs
 
 
 def _at(value, chosen):
