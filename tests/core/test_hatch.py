@@ -11,6 +11,7 @@ import pytest
 
 import toon_core
 from toon_core import camera
+from toon_core.colour import srgb_decode, srgb_encode
 from toon_core.synthetic import sphere_on_floor, still_life
 from toon_core.styles import hatch
 from toon_core.styles.params import HatchParams
@@ -358,14 +359,38 @@ def test_strips_of_a_frame_continue_the_same_strokes():
 
 @pytest.mark.parametrize("albedo_tone", [True, False])
 @pytest.mark.parametrize("scene", [dict(emissive=True), dict(textured=True, noise_seed=2)])
-def test_the_tone_made_a_block_of_rows_at_a_time_is_the_whole_tone(scene, albedo_tone):
+def test_the_light_made_a_block_of_rows_at_a_time_is_the_light_the_tone_encodes(scene, albedo_tone):
     passes = sphere_on_floor(320, 180, **scene)
     params = HatchParams(albedo_tone=albedo_tone)
-    whole = hatch.tone(SharedWork(passes).shading(params), albedo_tone=albedo_tone)
-    rows_of = hatch.tone_in_rows(SharedWork(passes).shading(params), albedo_tone=albedo_tone)
+    shading = SharedWork(passes).shading(params)
+    whole = shading.lit_luminance if albedo_tone else shading.light_level
+    np.testing.assert_array_equal(srgb_encode(whole), hatch.tone(shading, albedo_tone=albedo_tone))
+    rows_of = hatch.lit_in_rows(SharedWork(passes).shading(params), albedo_tone=albedo_tone)
     blocks = [rows_of(slice(low, min(low + 7, passes.shape[0]))) for low in range(0, passes.shape[0], 7)]
     np.testing.assert_array_equal(np.concatenate(blocks), whole)
     assert whole.std() > 0.05  # a picture with tones, not a constant
+
+
+def test_the_tabulated_coverages_are_the_formula_at_each_intensity():
+    intensity = np.linspace(0, 1, 200_001, dtype=np.float32)
+    light = srgb_decode(intensity)
+    tables = hatch.coverage_tables(0.8, 0.55, 0.3)
+    below = light < tables[2][0]
+    np.testing.assert_array_equal(below, intensity < np.float32(0.8))  # white at and above the threshold
+    c1, c2, c3, second, third = hatch._tabulated_coverages(light[below], tables)
+    darkness = hatch.tone_darkness(intensity[below])
+    exact = hatch.direction_coverages(darkness)
+    # within 3e-4 of the formula, except that the cut of ink fainter than 1/512 to none
+    # may move by one step of the table (by at most 1.4e-4 in intensity)
+    clear = darkness > np.float32(3 / 512)
+    np.testing.assert_allclose(c1[clear], exact[0][clear], atol=3e-4)
+    assert np.abs(c1 - exact[0]).max() <= 1 / 512 + 3e-4
+    cut = 0.8 * (1 - 1 / (512 * hatch.MAX_INK))  # the intensity whose darkness is 1/512
+    assert np.abs(intensity[below][(c1 > 0) != (exact[0] > 0)] - cut).max() < 3e-4
+    np.testing.assert_allclose(c2, exact[1][second], atol=3e-4)
+    np.testing.assert_allclose(c3, exact[2][second][third], atol=3e-4)
+    assert np.all(exact[1][~second] == 0) and np.all(exact[2][second][~third] == 0)
+    assert np.all(np.diff(c1) <= 0)  # never more ink where the light is brighter
 
 
 # --------------------------------------------------------------------------

@@ -11,7 +11,8 @@ Tone
     cover ``1 - prod(1 - c_i)`` of the paper, so the coverage is split between
     directions to make that union exact: direction 1 takes all of it down to the
     first cross level, then widens more slowly while the next directions take the
-    rest (:func:`direction_coverages`).  Each stroke's width is its coverage times the
+    rest (:func:`direction_coverages`; read per pixel from tables over the linear
+    light, :func:`coverage_tables`, within 3e-4).  Each stroke's width is its coverage times the
     local stroke period, drawn with a box filter across the stroke as wide as the
     pixel is that way (1 to sqrt 2 px), so a flat patch's mean ink is the target
     whatever the angle or spacing, and each stroke's ink does not depend on where
@@ -51,9 +52,9 @@ Strokes in screen space (``anchor="screen"`` or no camera)
 Everything per stroke runs only on the pixels that get ink, compressed by bool
 masks (cheaper than gathering by index): direction 1 on all of them, direction 2
 on those below the first cross level, direction 3 on those of these below the
-second.  Per pixel, float32 arithmetic only: the frame is chosen by a select, the
-level of detail is read from the bits of the gradient, a stroke's parity sets a
-sign bit.
+second.  Per pixel, float32 arithmetic only: the frame is chosen by arithmetic on
+0/1 weights (a select by a mask runs ten times slower), the level of detail is read
+from the bits of the gradient, a stroke's parity sets a sign bit.
 All arrays (h, w) float32 unless stated; inputs are never modified.
 """
 
@@ -66,6 +67,7 @@ import math
 import numpy as np
 
 from .. import camera as cam
+from ..colour import luminance, srgb_decode, srgb_encode
 
 MAX_INK = 0.8
 """Ink coverage the tone asks for at intensity 0 (paper shows between the strokes)."""
@@ -582,56 +584,62 @@ def _anchored_ink(frame, angle: float, coverage: np.ndarray, spacing: float) -> 
     return _strokes(phase, reach, coverage, thinning)
 
 
+TONE_STEPS = 8192
+"""Steps of the tabulated coverages (:func:`coverage_tables`)."""
+
+
 @functools.lru_cache(maxsize=64)
-def _cross_darkness(white_threshold: float, cross_level_1: float, cross_level_2: float) -> tuple[float, float]:
-    """The darkness at the two cross levels (the second at least the first's)."""
-    d1 = float(tone_darkness(np.float32(cross_level_1), white_threshold=white_threshold))
-    return d1, max(float(tone_darkness(np.float32(cross_level_2), white_threshold=white_threshold)), d1)
+def coverage_tables(white_threshold: float, cross_level_1: float, cross_level_2: float):
+    """:func:`direction_coverages` of the display intensity, tabulated over the linear light.
 
-
-def _coverages(darkness: np.ndarray, tone: np.ndarray, cross_1: float, cross_2: float, *,
-               white_threshold: float, cross_level_1: float, cross_level_2: float):
-    """:func:`direction_coverages` of 1-D pixels, each direction on the pixels it covers.
-
-    Returns (c1, c2, c3, second, third): c1 on every pixel; ``second`` (bool, per
-    pixel) the pixels below ``cross_1`` and c2 on them; ``third`` (bool, per pixel
-    of ``second``) those below ``cross_2`` and c3 on them.  c2, c3, second, third
-    are None when no pixel is that dark.  The arithmetic of
-    :func:`sorted_direction_coverages`, so the same numbers.
+    Returns (scale, (c1, c2, c3), (white, cross_1, cross_2)): the coverages at
+    ``TONE_STEPS`` steps uniform in sqrt(linear light) up to the white threshold
+    (dense where the sRGB curve is steep), a pixel of light L reading entry
+    ``int(sqrt(L) x scale)``; and the three thresholds as linear light.  A step of
+    the table moves the intensity by at most 1.4e-4, so every coverage read is within
+    3e-4 of the formula's at the pixel's own intensity (a twelfth of an 8-bit step;
+    only the cut of ink fainter than 1/512 to none may move by one step); and it is
+    one table read per direction instead of the encode and the formula's dozen passes
+    per pixel.
     """
-    d1, d2 = _cross_darkness(white_threshold, cross_level_1, cross_level_2)
-    a, b1 = (np.float32(v) for v in FIRST_SLOPES)
-    one = np.float32(1)
-    first = darkness.copy()
-    second = np.less(tone, np.float32(cross_1))
+    cross_1 = min(cross_level_1, white_threshold)
+    cross_2 = min(cross_level_2, cross_1)
+    white, first, second = (np.float32(srgb_decode(np.float32(t))) for t in (white_threshold, cross_1, cross_2))
+    root = math.sqrt(float(white))
+    steps = (np.arange(TONE_STEPS, dtype=np.float64) + 0.5) * (root / TONE_STEPS)
+    darkness = tone_darkness(srgb_encode((steps * steps).astype(np.float32)), white_threshold=white_threshold)
+    tables = tuple(np.zeros(TONE_STEPS, np.float32) if c is None else np.asarray(c, np.float32)
+                   for c in direction_coverages(darkness, white_threshold=white_threshold,
+                                                cross_level_1=cross_level_1, cross_level_2=cross_level_2))
+    for table in tables:
+        table.flags.writeable = False
+    scale = np.float32(TONE_STEPS / root) if root > 0 else np.float32(0)
+    return scale, tables, (white, first, second)
+
+
+def _tabulated_coverages(light: np.ndarray, tables):
+    """The coverages of 1-D pixels of linear ``light`` (below the white threshold), each direction on the
+    pixels it covers: (c1, c2, c3, second, third) as :func:`coverage_tables` gives them.
+
+    c1 on every pixel; ``second`` (bool, per pixel) those below the first cross level and c2 on
+    them; ``third`` (bool, per pixel of ``second``) those below the second and c3 on them.  c2, c3,
+    second, third are None when no pixel is that dark.
+    """
+    scale, (first, second_table, third_table), (white, cross_1, cross_2) = tables
+    index = np.clip(light, np.float32(0), white)
+    np.sqrt(index, out=index)
+    index *= scale
+    index = index.astype(np.intp)
+    c1 = first.take(index, mode="clip")
+    second = np.less(light, cross_1)
     if not second.any():
-        return first, None, None, None, None
-    reached = darkness[second]
-    first_2 = reached - np.float32(d1)
-    first_2 *= a
-    first_2 += np.float32(d1)
-    c2 = np.divide(one - reached, one - first_2)
-    np.subtract(one, c2, out=c2)
-    third = np.less(tone[second], np.float32(cross_2))
-    c3 = None
-    if third.any():
-        darkest = reached[third]
-        dark = darkest - np.float32(d2)
-        first_there = d1 + FIRST_SLOPES[0] * (d2 - d1)
-        second_there = 1 - (1 - d2) / (1 - first_there)
-        first_3 = np.float32(first_there) + b1 * dark
-        second_3 = np.float32(second_there) + np.float32(SECOND_SLOPE) * dark
-        c3 = (one - first_3) * (one - second_3)
-        np.divide(one - darkest, c3, out=c3)
-        np.subtract(one, c3, out=c3)
-        np.clip(c3, np.float32(0), np.float32(1), out=c3)  # (>= 0; np.maximum with a scalar is slower)
-        first_2[third] = first_3
-        c2[third] = second_3
-    else:
-        third = None
-    first[second] = first_2
-    np.clip(c2, np.float32(0), np.float32(1), out=c2)
-    return first, c2, c3, second, third
+        return c1, None, None, None, None
+    index = index[second]
+    c2 = second_table.take(index, mode="clip")
+    third = np.less(light[second], cross_2)
+    if not third.any():
+        return c1, c2, None, second, None
+    return c1, c2, third_table.take(index[third], mode="clip"), second, third
 
 
 def hatch_ink(
@@ -650,8 +658,9 @@ def hatch_ink(
 
     Parameters
     ----------
-    intensity : (h, w) display intensity of the tone, in [0, 1]; or a function giving
-        it for a slice of rows (:func:`tone_in_rows`: computed a block at a time, in cache).
+    intensity : (h, w) display intensity of the tone, in [0, 1]; or a function giving the
+        tone's linear light (the intensity's sRGB decoding) for a slice of rows
+        (:func:`lit_in_rows`: computed a block at a time, in cache).
     drawable : (h, w) bool, where strokes may go (the foreground).
     spacing : on-screen distance between parallel strokes, px.
     angle : stroke angle on screen, degrees counter-clockwise from the right.
@@ -664,12 +673,13 @@ def hatch_ink(
     """
     height, width = drawable.shape
     ink = np.zeros((height, width), np.float32)
+    light = intensity if callable(intensity) else srgb_decode(np.asarray(intensity, np.float32))
+    tables = coverage_tables(float(white_threshold), float(cross_level_1), float(cross_level_2))
     # Row blocks of about BLOCK_PIXELS: every temporary of the per-pixel work stays in the cache.
     block = max(1, BLOCK_PIXELS // max(width, 1))
     for start in range(0, height, block):
         rows = slice(start, min(start + block, height))
-        _hatch_rows(ink, rows, intensity, drawable, spacing=spacing, angle=angle, white_threshold=white_threshold,
-                    cross_level_1=cross_level_1, cross_level_2=cross_level_2, surface=surface, origin=origin)
+        _hatch_rows(ink, rows, light, drawable, tables, spacing=spacing, angle=angle, surface=surface, origin=origin)
     return ink
 
 
@@ -677,29 +687,25 @@ BLOCK_PIXELS = 65536
 """Pixels per block of rows in :func:`hatch_ink` (its temporaries, at most 256 kB each, mostly stay in a 2 MB cache)."""
 
 
-def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_threshold, cross_level_1, cross_level_2,
-                surface, origin) -> None:
-    """:func:`hatch_ink` of the ``rows`` (a slice), written into those rows of ``ink`` (zeros)."""
+def _hatch_rows(ink, rows, light, drawable, tables, *, spacing, angle, surface, origin) -> None:
+    """:func:`hatch_ink` of the ``rows`` (a slice), written into those rows of ``ink`` (zeros); ``light``
+    the tone's linear light (or a function of rows giving it), ``tables`` from :func:`coverage_tables`."""
     ink = ink[rows]
-    intensity = intensity(rows) if callable(intensity) else intensity[rows]
+    light = light(rows) if callable(light) else light[rows]
     drawable = drawable[rows]
-    cross_1 = min(cross_level_1, white_threshold)
-    cross_2 = min(cross_level_2, cross_1)
     # Everything runs on the pixels that get ink (bool masks: compressing is cheap),
     # direction 2 on those of them below cross_1, direction 3 on those of these below cross_2.
-    inked = np.less(intensity, np.float32(white_threshold))
+    inked = np.less(light, tables[2][0])
     inked &= drawable
-    tone_1 = intensity[inked]
-    if tone_1.size == 0:
+    light_1 = light[inked]
+    if light_1.size == 0:
         return
-    darkness = tone_darkness(tone_1, white_threshold=white_threshold)
-    c1, c2, c3, second, third = _coverages(darkness, tone_1, cross_1, cross_2, white_threshold=white_threshold,
-                                           cross_level_1=cross_level_1, cross_level_2=cross_level_2)
+    c1, c2, c3, second, third = _tabulated_coverages(light_1, tables)
     coverages = (c1, c2, c3)
     angles = direction_angles(angle)
     if surface is None:
         def strokes(number, coverage, chosen):
-            phase = screen_phase(intensity.shape, angles[number], spacing,
+            phase = screen_phase(light.shape, angles[number], spacing,
                                  origin=(origin[0] + rows.start, origin[1]))[inked]
             for part in chosen:
                 phase = phase[part]
@@ -734,7 +740,6 @@ def _hatch_rows(ink, rows, intensity, drawable, *, spacing, angle, white_thresho
 
 # The hatch style's entry in the style table (see toon_core/styles/stylize.py).
 
-from ..colour import luminance, srgb_encode  # noqa: E402
 from .intensity import Shading  # noqa: E402
 from .params import HatchParams, PenParams  # noqa: E402
 from .pen import pen_ink_pairs  # noqa: E402
@@ -754,19 +759,27 @@ def tone(shading, *, albedo_tone: bool = True) -> np.ndarray:
     return srgb_encode(level)
 
 
-def tone_in_rows(shading, *, albedo_tone: bool = True) -> Callable[[slice], np.ndarray]:
-    """:func:`tone` as a function of a slice of rows, computed for those rows alone when it can be.
+def lit_in_rows(shading, *, albedo_tone: bool = True) -> Callable[[slice], np.ndarray]:
+    """The linear light :func:`tone` encodes, as a function of a slice of rows, made for those rows alone.
 
-    The lit surface's intensity, ``srgb_encode(luminance(surface) x light_level)``, made a
-    block of rows at a time while :func:`hatch_ink` works on them keeps its temporaries in
-    cache instead of making three images (the same numbers: every step is per pixel).
+    The lit surface's luminance, ``luminance(surface) x light_level`` (or the light level
+    alone), made a block of rows at a time while :func:`hatch_ink` works on them: the
+    temporaries stay in cache, and there is no encoding at all (:func:`coverage_tables`
+    reads the coverages by the linear light).  The same numbers as the shading's own.
     """
-    if albedo_tone and isinstance(shading, Shading) and "intensity" not in shading.__dict__:
+    if isinstance(shading, Shading):
         level = shading.light_level
-        known = shading.__dict__.get("surface_luminance")
-        surface = shading.surface if known is None else None
-        return lambda rows: srgb_encode((luminance(surface[rows]) if known is None else known[rows]) * level[rows])
-    whole = tone(shading, albedo_tone=albedo_tone)
+        if not albedo_tone:
+            return lambda rows: level[rows]
+        known = shading.__dict__.get("lit_luminance")
+        if known is not None:
+            return lambda rows: known[rows]
+        surface_luminance = shading.__dict__.get("surface_luminance")
+        if surface_luminance is not None:
+            return lambda rows: surface_luminance[rows] * level[rows]
+        surface = shading.surface
+        return lambda rows: luminance(surface[rows]) * level[rows]
+    whole = srgb_decode(tone(shading, albedo_tone=albedo_tone))
     return lambda rows: whole[rows]
 
 
@@ -784,7 +797,7 @@ def strokes(work, params: HatchParams) -> np.ndarray:
     """(h, w) float32 ink of the hatching's strokes over ``work``'s passes (:func:`hatch_ink` as the style sets it)."""
     passes = work.passes
     return hatch_ink(
-        tone_in_rows(work.shading(params), albedo_tone=params.albedo_tone),
+        lit_in_rows(work.shading(params), albedo_tone=params.albedo_tone),
         passes.foreground,
         spacing=params.spacing * params.line_width,
         angle=params.angle,
