@@ -256,7 +256,7 @@ def stroke_ink(
     period = period if np.isscalar(period) else np.asarray(period, np.float32).reshape(-1)
     thinning = None if odd_weight is None else np.subtract(
         np.float32(1), np.asarray(odd_weight, np.float32)).reshape(-1)
-    return _strokes(phase, period, coverage, thinning).reshape(shape)  # a pixel as wide as a pixel: reach = period
+    return _strokes(phase, period, coverage, thinning).reshape(shape)  # a 1 px footprint: reach = period
 
 
 def screen_phase(shape: tuple[int, int], angle: float, spacing: float, *, origin=(0, 0)) -> np.ndarray:
@@ -762,23 +762,16 @@ def tone(shading, *, albedo_tone: bool = True) -> np.ndarray:
 def lit_in_rows(shading, *, albedo_tone: bool = True) -> Callable[[slice], np.ndarray]:
     """The linear light :func:`tone` encodes, as a function of a slice of rows, made for those rows alone.
 
-    The lit surface's luminance, ``luminance(surface) x light_level`` (or the light level
-    alone), made a block of rows at a time while :func:`hatch_ink` works on them: the
-    temporaries stay in cache, and there is no encoding at all (:func:`coverage_tables`
-    reads the coverages by the linear light).  The same numbers as the shading's own.
+    The lit surface's luminance (:meth:`Shading.lit_luminance_in`) or the light level alone,
+    made a block of rows at a time while :func:`hatch_ink` works on them: the temporaries
+    stay in cache, and there is no encoding at all (:func:`coverage_tables` reads the
+    coverages by the linear light).
     """
     if isinstance(shading, Shading):
-        level = shading.light_level
         if not albedo_tone:
+            level = shading.light_level
             return lambda rows: level[rows]
-        known = shading.__dict__.get("lit_luminance")
-        if known is not None:
-            return lambda rows: known[rows]
-        surface_luminance = shading.__dict__.get("surface_luminance")
-        if surface_luminance is not None:
-            return lambda rows: surface_luminance[rows] * level[rows]
-        surface = shading.surface
-        return lambda rows: luminance(surface[rows]) * level[rows]
+        return shading.lit_luminance_in
     whole = srgb_decode(tone(shading, albedo_tone=albedo_tone))
     return lambda rows: whole[rows]
 

@@ -160,6 +160,17 @@ class Shading:
         return self._reusing("lit_luminance", lambda rows, out: np.multiply(
             self.surface_luminance[rows], self.light_level[rows], out=out))
 
+    def lit_luminance_in(self, rows: slice) -> np.ndarray:
+        """``lit_luminance[rows]``, made for those rows alone unless it is already there (the same
+        numbers): for work that goes through a frame a block of rows at a time and wants its
+        temporaries in cache, not frame-sized images."""
+        whole = self.__dict__.get("lit_luminance")
+        if whole is not None:
+            return whole[rows]
+        surface = self.__dict__.get("surface_luminance")
+        surface = luminance(self.surface[rows]) if surface is None else surface[rows]
+        return np.multiply(surface, self.light_level[rows])
+
     @cached_property
     def intensity(self) -> np.ndarray:
         return self._reusing("intensity", lambda rows, out: srgb_encode(self.lit_luminance[rows], out=out))
