@@ -8,6 +8,7 @@
 Never imports Blender: it runs on EXR files from any renderer.
 """
 
+from .backends import backend, set_threads
 from .errors import ParameterError, PassError, ToonError, ToonWarning
 from .io.exr import read_passes, write_passes
 from .io.image_io import write_image
@@ -26,6 +27,8 @@ from .styles.stylize import stylize, stylize_many
 
 __all__ = [
     "HatchParams",
+    "backend",
+    "set_threads",
     "PRESETS",
     "ParameterError",
     "PassError",

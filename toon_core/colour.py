@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .backends import compiled_as
+
 LUMINANCE_WEIGHTS = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 
 
@@ -60,6 +62,7 @@ def _clip_unit(x: np.ndarray) -> np.ndarray:
     return np.clip(out, _NEGATIVE_INFINITY, np.float32(1), out=out)  # = fmin here (no NaN left), faster
 
 
+@compiled_as("colour.srgb_encode")
 def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """Linear [0, 1] -> sRGB-encoded [0, 1]; clipped to [0, 1] first, NaN becomes 0.
 

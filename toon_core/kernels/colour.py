@@ -1,0 +1,51 @@
+"""Compiled colour encodings (reference: :mod:`toon_core.colour`)."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from . import device, pixel_kernel
+
+LINEAR_END = np.float32(0.0031308)
+
+
+@device
+def srgb_encode_value(linear):
+    """One linear value -> its sRGB encoding in [0, 1] (clipped first; NaN -> 0)."""
+    if not linear > 0:  # also NaN
+        return np.float32(0)
+    if linear >= 1:
+        return np.float32(1)
+    if linear <= LINEAR_END:
+        return np.float32(12.92) * linear
+    return np.float32(1.055 * linear ** (1 / 2.4) - 0.055)
+
+
+@device
+def luminance_value(red, green, blue):
+    """BT.709 relative luminance of one linear colour."""
+    return np.float32(0.2126) * red + np.float32(0.7152) * green + np.float32(0.0722) * blue
+
+
+@pixel_kernel
+def _encode_rows(linear, out):
+    for row in numba.prange(linear.shape[0]):
+        for col in range(linear.shape[1]):
+            out[row, col] = srgb_encode_value(linear[row, col])
+
+
+def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+    """As :func:`toon_core.colour.srgb_encode`: linear [0, 1] -> sRGB-encoded [0, 1]."""
+    values = np.asarray(linear, dtype=np.float32)
+    if values.ndim == 0:
+        from ..colour import srgb_encode as reference
+
+        return reference.reference(values, out=out)
+    rows = values.reshape(-1, values.shape[-1]) if values.ndim > 1 else values.reshape(1, -1)
+    result = np.empty(values.shape, np.float32)
+    _encode_rows(rows, result.reshape(rows.shape))
+    if out is None:
+        return result
+    out[...] = result
+    return out
