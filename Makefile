@@ -47,6 +47,7 @@ install: venv
 
 bench: venv
 	$(VENV)/bin/python scripts/bench_core.py
+	$(VENV)/bin/python scripts/bench_startup.py
 	$(VENV)/bin/python scripts/bench_batch.py
 
 clean:

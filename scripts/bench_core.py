@@ -1,19 +1,18 @@
-"""Benchmark toon_core on realistic 1920x1080 passes (foreground about 60%), one core.
+"""Benchmark every style on realistic 1920x1080 passes: compiled kernels and NumPy reference, one and two threads.
 
-Prints, for each style and for read_passes on a 1080p EXR: the median of
---runs runs in milliseconds, megapixels per second, and the ratio to
-np.copyto of the input bytes (the floor any full-image pass must pay).  The
-requirement is every style within 10x that copy.
+For each style (and all five in one ``stylize_many`` call) it prints the least wall time
+of ``--runs`` runs in milliseconds and its ratio to ``np.copyto`` of the style's input
+arrays (the floor any image-space pass must pay), on the compiled backend (Numba) with
+one and two threads and on the NumPy reference.  Each configuration runs in a fresh
+process (the backend and Numba's thread pool are chosen at start-up); the first call
+of each style is a warm-up, so compile time is not counted (``scripts/bench_startup.py``
+measures that).
 
-Each run times the copy right before the style; the ratio printed is the least
-time of the style over the least time of the copy (the least of several runs is
-the figure to compare, as ``timeit`` advises), and the median is printed beside it,
-and the same ratio in user CPU time (which the kernel's page reclaim on a shared
-virtual machine does not inflate).  The presets are held to the limit on that CPU ratio
-(the exit status is 1 when one is over); a wall-clock ratio over it is flagged; variants
-(other parameters) are printed for information.
+The limits held (exit status 1 when one is over): every style within 5x the copy on one
+thread of the compiled backend, all five within 15x, and two threads at least 1.5x faster
+than one for all five together.
 
-    .venv/bin/python scripts/bench_core.py [--runs 7] [--width 1920 --height 1080]
+    .venv/bin/python scripts/bench_core.py [--runs 15] [--width 1920 --height 1080]
 """
 
 from __future__ import annotations
@@ -21,125 +20,117 @@ from __future__ import annotations
 import os
 
 for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_variable, "1")  # one core, before NumPy loads
+    os.environ.setdefault(_variable, "1")  # NumPy on one core, before it loads
 
 import argparse  # noqa: E402
-import resource  # noqa: E402
-import statistics  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import numpy as np  # noqa: E402
-
-import toon_core  # noqa: E402
-from toon_core.synthetic import still_life  # noqa: E402
-
-LIMIT = 10.0
+STYLE_LIMIT = 5.0
+ALL_STYLES_LIMIT = 15.0
+TWO_THREADS_SPEEDUP = 1.5
+ALL = "all five (stylize_many)"
 
 
-def median_ms(function, runs: int) -> float:
-    function()  # warm up
+def least_ms(function, runs: int) -> float:
+    function()  # warm-up (and compilation, when the kernels are not cached yet)
     times = []
     for _ in range(runs):
         start = time.perf_counter()
         function()
         times.append(time.perf_counter() - start)
-    return statistics.median(times) * 1000
+    return min(times) * 1000
 
 
-def paired(function, reference, runs: int) -> tuple[float, float, float, float]:
-    """(least ms of ``function``, its median ms, least time over ``reference``'s least, the same in
-    user CPU time), the two timed in turn on every run.
+def measure(width: int, height: int, runs: int, threads: int) -> dict:
+    """In this process: {what: least ms}, with the copy floor under "copy"."""
+    import numpy as np
 
-    The least of several runs is the figure to compare (as ``timeit`` advises: higher
-    ones are other work getting in the way).  On this kind of virtual machine the
-    kernel reclaims idle pages in bursts of a few seconds, when every run takes
-    thousands of page faults and up to twice its time in system time; user CPU time
-    (``getrusage``) does not see them."""
-    function()
-    reference()
-    times, references, cpu, reference_cpu = [], [], [], []
-    for _ in range(runs):
-        start, start_cpu = time.perf_counter(), _user_seconds()
-        reference()
-        middle, middle_cpu = time.perf_counter(), _user_seconds()
-        function()
-        end, end_cpu = time.perf_counter(), _user_seconds()
-        times.append(end - middle)
-        references.append(middle - start)
-        cpu.append(end_cpu - middle_cpu)
-        reference_cpu.append(middle_cpu - start_cpu)
-    return (min(times) * 1000, statistics.median(times) * 1000, min(times) / min(references),
-            min(cpu) / max(min(reference_cpu), 1e-6))
+    import toon_core
+    from toon_core.synthetic import still_life
 
-
-def _user_seconds() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_utime
-
-
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=25)
-    parser.add_argument("--width", type=int, default=1920)
-    parser.add_argument("--height", type=int, default=1080)
-    args = parser.parse_args()
-
+    used_threads = toon_core.set_threads(threads)
     with tempfile.TemporaryDirectory() as folder:  # as users get them: read from an EXR
-        passes = toon_core.read_passes(toon_core.write_passes(Path(folder) / "frame.exr", still_life(args.width, args.height)))
-    inputs = [a for a in (passes.depth, passes.normal, passes.albedo, passes.light, passes.alpha, passes.object_index)]
+        passes = toon_core.read_passes(toon_core.write_passes(Path(folder) / "frame.exr", still_life(width, height)))
+    inputs = [a for a in (passes.depth, passes.normal, passes.albedo, passes.light, passes.alpha,
+                          passes.object_id) if a is not None]
     sources = [np.array(a, order="C") for a in inputs]
     targets = [np.empty(a.shape, a.dtype) for a in inputs]
-    input_bytes = sum(a.nbytes for a in inputs)
 
     def copy_inputs():
         for target, source in zip(targets, sources):
             np.copyto(target, source)
 
-    copy_ms = median_ms(copy_inputs, args.runs)
-    megapixels = args.width * args.height / 1e6
-    print(f"{args.width}x{args.height}, foreground {passes.foreground.mean():.0%}, "
-          f"{input_bytes / 1e6:.0f} MB of passes, median of {args.runs} runs, NumPy {np.__version__}")
-    print(f"np.copyto of the input bytes: {copy_ms:.1f} ms")
+    def fresh():
+        passes.__dict__.pop("foreground", None)  # each run pays for the foreground mask too
+        return passes
 
-    def bench(function):
-        return paired(function, copy_inputs, args.runs)
-
-    rows = []
+    figures = {"copy": least_ms(copy_inputs, runs), "backend": toon_core.backend(), "threads": used_threads,
+               "foreground": float(passes.foreground.mean()),
+               "megabytes": sum(a.nbytes for a in inputs) / 1e6}
     for name in toon_core.PRESETS:
-        rows.append((f"stylize {name}", *bench(lambda name=name: toon_core.stylize(_fresh(passes), name))))
-    for name in ("toon", "debug"):
-        rows.append((f"  {name}, light_smoothing=0", *bench(
-            lambda name=name: toon_core.stylize(_fresh(passes), name, light_smoothing=0))))
-    rows.append(("  toon, band_source=lit_colour", *bench(
-        lambda: toon_core.stylize(_fresh(passes), "toon", band_source="lit_colour"))))
-    rows.append((f"stylize_many (all {len(toon_core.PRESETS)})", *bench(
-        lambda: toon_core.stylize_many(_fresh(passes), {n: n for n in toon_core.PRESETS}))))
-    with tempfile.TemporaryDirectory() as folder:
-        path = toon_core.write_passes(Path(folder) / "frame.exr", passes)
-        rows.append(("read_passes (1080p EXR)", *bench(lambda: toon_core.read_passes(path))))
-        rgba = toon_core.stylize(passes, "toon")
-        rows.append(("write_image (PNG)", *bench(lambda: toon_core.write_image(Path(folder) / "t.png", rgba))))
+        figures[name] = least_ms(lambda name=name: toon_core.stylize(fresh(), name), runs)
+    figures[ALL] = least_ms(lambda: toon_core.stylize_many(fresh(), {n: n for n in toon_core.PRESETS}), runs)
+    return figures
 
+
+def run_child(backend: str, threads: int, args) -> dict:
+    environment = {**os.environ, "TOON_CORE_BACKEND": backend, "NUMBA_NUM_THREADS": str(max(2, threads))}
+    command = [sys.executable, __file__, "--child", "--threads", str(threads), "--runs", str(args.runs),
+               "--width", str(args.width), "--height", str(args.height)]
+    done = subprocess.run(command, env=environment, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        sys.exit(f"the {backend} run on {threads} thread(s) failed:\n{done.stderr}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=15)
+    parser.add_argument("--width", type=int, default=1920)
+    parser.add_argument("--height", type=int, default=1080)
+    parser.add_argument("--threads", type=int, default=1, help=argparse.SUPPRESS)
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--no-numpy", action="store_true", help="skip the NumPy reference (slow)")
+    args = parser.parse_args()
+    if args.child:
+        print(json.dumps(measure(args.width, args.height, args.runs, args.threads)))
+        return 0
+
+    configurations = [("numba", 1), ("numba", 2)] + ([] if args.no_numpy else [("numpy", 1)])
+    results = {config: run_child(*config, args) for config in configurations}
+    compiled_one, compiled_two = results[("numba", 1)], results[("numba", 2)]
+    if compiled_one["backend"] != "numba":
+        print("the compiled backend did not load (see the warning above): figures are the NumPy reference's")
+    print(f"{args.width}x{args.height} still_life, foreground {compiled_one['foreground']:.0%}, "
+          f"{compiled_one['megabytes']:.0f} MB of passes, least of {args.runs} runs; "
+          f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}")
+    print(f"np.copyto of the input arrays: {compiled_one['copy']:.1f} ms (one thread), "
+          f"{compiled_two['copy']:.1f} ms (second run)")
+    header = f"{'style':26s}{'numba 1 thr':>16s}{'numba 2 thr':>16s}{'2 thr gain':>11s}"
+    if ("numpy", 1) in results:
+        header += f"{'numpy':>16s}{'numba gain':>11s}"
+    print(header)
     failed = False
-    print(f"{'what':30s}{'least ms':>9s}{'median':>9s}{'MP/s':>9s}{'x copy':>9s}{'x (CPU)':>9s}")
-    for name, ms, median, ratio, cpu_ratio in rows:
-        mark = ""
-        if name.startswith("stylize ") and cpu_ratio > LIMIT:  # the presets are held to the limit
-            mark, failed = f"  over the {LIMIT:g}x limit", True
-        elif name.startswith("stylize ") and ratio > LIMIT:
-            mark = "  over on the wall clock only (system time: see the CPU column)"
-        elif name.startswith("  ") and max(ratio, cpu_ratio) > LIMIT:
-            mark = f"  (a variant, not a preset: over {LIMIT:g}x)"
-        print(f"{name:30s}{ms:9.1f}{median:9.1f}{megapixels / (ms / 1000):9.1f}{ratio:9.1f}{cpu_ratio:9.1f}{mark}")
+    for name in [*(k for k in compiled_one if k not in ("copy", "backend", "threads", "foreground", "megabytes"))]:
+        one, two = compiled_one[name], compiled_two[name]
+        ratio = one / compiled_one["copy"]
+        line = f"{name:26s}{one:8.1f} ms {ratio:4.1f}x{two:8.1f} ms {two / compiled_two['copy']:4.1f}x{one / two:10.2f}x"
+        if ("numpy", 1) in results:
+            reference = results[("numpy", 1)]
+            line += f"{reference[name]:8.1f} ms {reference[name] / reference['copy']:4.1f}x{reference[name] / one:10.1f}x"
+        limit = ALL_STYLES_LIMIT if name == ALL else STYLE_LIMIT
+        if ratio > limit:
+            line, failed = line + f"  over the {limit:g}x limit", True
+        if name == ALL and one / two < TWO_THREADS_SPEEDUP:
+            line, failed = line + f"  two threads under {TWO_THREADS_SPEEDUP:g}x", True
+        print(line)
     return 1 if failed else 0
-
-
-def _fresh(passes: toon_core.Passes) -> toon_core.Passes:
-    """The same passes without the cached foreground mask, so each run pays for everything."""
-    passes.__dict__.pop("foreground", None)
-    return passes
 
 
 if __name__ == "__main__":
