@@ -83,3 +83,35 @@ def test_a_kernel_that_fails_to_compile_falls_back_with_one_warning(monkeypatch,
     np.testing.assert_array_equal(second, 2)
     messages = [str(w.message) for w in caught if issubclass(w.category, toon_core.ToonWarning)]
     assert len(messages) == 1 and "colour.broken_for_test" in messages[0] and "NumPy reference" in messages[0]
+
+
+def test_the_compiled_backend_is_the_default_where_the_project_is_installed(monkeypatch):
+    monkeypatch.delenv(BACKEND_VARIABLE, raising=False)
+    assert backend() == "numba"  # numba is a dependency: make test's setup installs it
+
+
+def test_without_numba_the_reference_runs_with_one_warning_saying_why():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, warnings\n"
+        "sys.modules['numba'] = None  # as if Numba were missing or failed to load\n"
+        "warnings.simplefilter('always')\n"
+        "import toon_core\n"
+        "from toon_core.synthetic import still_life\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        "    pictures = toon_core.stylize_many(still_life(40, 30), {n: n for n in toon_core.PRESETS})\n"
+        "    print(toon_core.backend())\n"
+        "said = [str(w.message) for w in caught if issubclass(w.category, toon_core.ToonWarning)]\n"
+        "print(len(said)); print(said[0] if said else '')\n"
+        "assert all(p.shape == (30, 40, 4) for p in pictures.values())\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          env={**__import__("os").environ, BACKEND_VARIABLE: "numba"})
+    assert done.returncode == 0, done.stderr
+    chosen, count, message = done.stdout.strip().splitlines()
+    assert chosen == "numpy"
+    assert count == "1", done.stdout
+    assert "Numba could not be imported" in message and "NumPy reference" in message
