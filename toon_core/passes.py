@@ -44,13 +44,16 @@ class Passes:
     alpha : (H, W) array, optional
         Coverage in [0, 1]; where present, foreground is alpha >= 0.5.
     object_index : (H, W) array, optional
-        Blender's object index pass (0 unless the user set pass indices).
+        Blender's object index pass (0 unless the user set pass indices).  Where it is
+        not all 0 and no ``object_id`` is given, it is the object identity (see
+        :func:`object_id_of`), as when read from an EXR.
     emission : (H, W, 3) array, optional
         Emitted light, linear; added to the lit colour (emission-only and unlit
         materials have no diffuse colour).
     object_id : (H, W) array, optional
-        Object identity: equal values are the same object (e.g. from Cryptomatte
-        or the object index).  Values are labels, not quantities.
+        Object identity: equal values are the same object (e.g. from Cryptomatte;
+        by default the object index where pass indices are set).  Values are labels,
+        not quantities.
     material_id : (H, W) array, optional
         Material identity, as ``object_id``.
     world_to_camera : (4, 4) array, optional
@@ -98,6 +101,9 @@ class Passes:
                     f"{role} is {value.shape[1]}x{value.shape[0]}; render them together"
                 )
             converted[role] = value
+        identity = object_id_of(converted.get("object_id"), converted.get("object_index"))
+        if identity is not None:
+            converted["object_id"] = identity
         if self.normal_space not in NORMAL_SPACES:
             raise PassError(f"normal_space must be one of {NORMAL_SPACES}, got {self.normal_space!r}")
         converted["normal"] = _unit_normals(converted["normal"])
@@ -174,6 +180,18 @@ class Passes:
     def crop(self, rows: slice, cols: slice) -> "Passes":
         """The passes inside a rectangle (views, no copies)."""
         return _cropped(self, rows, cols)
+
+
+def object_id_of(object_id: np.ndarray | None, object_index: np.ndarray | None) -> np.ndarray | None:
+    """The object identity of a frame: ``object_id`` when given (Cryptomatte, a mapped channel),
+    else the object index where pass indices are set (not all 0), else None (no object lines).
+
+    The one rule for passes built in Python and passes read from an EXR."""
+    if object_id is not None:
+        return object_id
+    if object_index is not None and np.any(object_index != 0):
+        return np.asarray(object_index, dtype=np.float32)
+    return None
 
 
 def _cropped(passes: Passes, rows: slice, cols: slice) -> Passes:

@@ -23,7 +23,7 @@ from . import cryptomatte
 from .atomic import atomic_path
 from ..errors import PassError
 from ..pass_roles import IDENTITY_ROLES, LIGHT_PARTS, PASS_ROLES, PASSES_ROLES, REQUIRED_ROLES, WHERE_TO_ENABLE
-from ..passes import Passes
+from ..passes import Passes, object_id_of
 
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 
@@ -335,13 +335,9 @@ def read_passes(
 
 
 def _object_id(arrays: dict[str, np.ndarray]) -> np.ndarray | None:
-    """Object identity: Cryptomatte's (or a mapped channel), else the object index where pass indices are set."""
-    if "object_id" in arrays:
-        return arrays["object_id"]
-    index = arrays.get("object_index")
-    if index is not None and np.any(index != 0):
-        return np.asarray(index, dtype=np.float32)
-    return None
+    """Object identity: Cryptomatte's (or a mapped channel), else the object index where pass indices
+    are set (the rule of :func:`toon_core.passes.object_id_of`, which Passes applies)."""
+    return object_id_of(arrays.get("object_id"), arrays.get("object_index"))
 
 
 def _camera_matrix(path, value, name: str = "worldToCamera") -> np.ndarray | None:
