@@ -182,7 +182,9 @@ def test_no_coloured_speckle_in_the_shadows(scene, band_source):
 
 
 @pytest.mark.parametrize("block_rows", [None, 16])
-def test_the_pairs_collected_while_smoothing_are_the_lines_candidates_and_give_the_same_lines(block_rows):
+def test_the_pairs_collected_while_smoothing_are_the_lines_candidates_and_give_the_same_lines(block_rows,
+                                                                                             monkeypatch):
+    monkeypatch.setenv("TOON_CORE_BACKEND", "numpy")  # the reference collects; the compiled kernel leaves it
     from toon_core.styles import neighbours as nb
     from toon_core.styles.outlines import inner_line_pairs, outer_line_pairs, weak_threshold
     from toon_core.styles.smoothing import LineCandidates

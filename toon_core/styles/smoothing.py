@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backends import compiled_as
 from ..colour import luminance
 
 CREASE_COSINE = np.float32(0.9)
@@ -86,6 +87,13 @@ class _Guides:
         self.inverse = np.float32(1) / _flat(depth)  # the background's tests do not matter: no links
         # DEPTH_STEP x the inverse depth, once for both axes: max(a, b) x c == max(a c, b c) exactly
         self.scaled_inverse = self.inverse * DEPTH_STEP
+
+    def _row_ends(self) -> tuple[slice, slice]:
+        """The entries j (of the tests of links j + 1 along rows) that would read across a row's
+        end: the links at x = 0 (the step before is the previous row's last) and at x = W - 2
+        (the step after is the next row's first)."""
+        width = self.width
+        return slice(width - 1, None, width), slice((width - 3) % width, None, width)
 
     def spare(self) -> np.ndarray:
         """A float32 scratch array of the image's size (the same one each time)."""
@@ -149,6 +157,9 @@ class _Guides:
         if n > 2 * step:
             around = np.minimum(jump[:-2 * step], jump[2 * step:], out=term[:n - 2 * step])
             around *= DEPTH_STEP_RATIO
+            if axis == 1:  # a row's first and last links have no step before / after them (no wrap)
+                for ends in self._row_ends():
+                    around[ends] = -np.inf
             np.maximum(limit[step:-step], around, out=limit[step:-step])
         linked &= np.less_equal(jump, limit, out=test)
         if guide is not None and jump.size > 2 * step:
@@ -156,7 +167,11 @@ class _Guides:
             before, after = pairs[:-2 * step], pairs[2 * step:]  # either side of the link i + s
             low = np.minimum(before, after)
             low *= np.float32(shadow_ratio)
-            linked[step:-step] &= np.maximum(before, after) <= low
+            lit_alike = np.maximum(before, after) <= low
+            if axis == 1:  # no pair before a row's first link nor after its last: not tested (no wrap)
+                for ends in self._row_ends():
+                    lit_alike[ends] = True
+            linked[step:-step] &= lit_alike
         if axis == 1:
             linked[self.width - 1::self.width] = False  # no link from a row's end to the next row
         return linked
@@ -316,6 +331,7 @@ _PIECE_MARGIN = 1
 step before and after it (a block reads :data:`_MARGIN`, which also decides its column crop)."""
 
 
+@compiled_as("smoothing.smooth_light")
 def smooth_light(
     light: np.ndarray,
     radius: int,
