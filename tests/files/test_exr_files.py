@@ -103,7 +103,8 @@ def test_missing_not_exr_and_truncated_files(tmp_path, synthetic_still_life):
         toon_core.read_passes(truncated)
 
 
-def test_parts_of_different_sizes_are_refused(tmp_path):
+def test_parts_of_different_data_windows_are_placed_in_the_display_window(tmp_path):
+    """OpenEXR refuses to write parts with different display windows; their data windows may differ."""
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage, "displayWindow": ((0, 0), (3, 3))}
     parts = [
         OpenEXR.Part(dict(header), {"L.Depth.Z": np.ones((4, 4), np.float32)}, name="L.Depth"),
@@ -111,8 +112,10 @@ def test_parts_of_different_sizes_are_refused(tmp_path):
         OpenEXR.Part(dict(header), {f"L.Diffuse Color.{c}": np.ones((4, 4), np.float32) for c in "RGB"}, name="L.Diffuse Color"),
     ]
     OpenEXR.File(parts).write(str(tmp_path / "sizes.exr"))
-    with pytest.raises(PassError, match="different sizes"):
-        toon_core.read_passes(tmp_path / "sizes.exr")
+    passes = toon_core.read_passes(tmp_path / "sizes.exr")
+    assert passes.shape == (4, 4)
+    assert np.all(passes.normal[:2] != 0) and np.all(passes.normal[2:] == 0)
+    assert passes.foreground.tolist() == [[True] * 4] * 2 + [[False] * 4] * 2
 
 
 def test_nan_and_inf_in_a_file_are_background(tmp_path, synthetic_still_life):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import struct
 import sys
 import tempfile
 import threading
@@ -27,6 +28,9 @@ from ..passes import Passes, object_id_of
 
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 
+BACKGROUND_FILL = 1e10
+"""Depth outside a data window, and in place of NaN/inf depth: Blender's background."""
+
 _VECTOR_SUFFIXES = (("X", "Y", "Z"), ("R", "G", "B"))
 
 _ID_ROLES = IDENTITY_ROLES
@@ -35,16 +39,50 @@ _ID_ROLES = IDENTITY_ROLES
 
 DEFAULT_MAX_PIXELS = 2**30  # pixels x channels decoded at most by default: 1.07 G values, 4.3 GB as float32
 
+_DEEP_HINT = ("toon-core reads flat images: flatten it first (oiiotool in.exr --flatten -o flat.exr; "
+              "Nuke: DeepToImage) or render a flat multilayer EXR (Blender: OpenEXR MultiLayer)")
+_LOSSY = ("B44", "B44A", "DWAA", "DWAB")
+_NON_IMAGE_FLAG = 0x800  # version field: the file holds deep data
+
 
 @dataclass(frozen=True)
 class ExrContents:
-    """What an EXR holds: channels by full name (file order), headers merged, layer names."""
+    """What an EXR holds: channels by full name (file order), headers merged, layer names.
+
+    ``size`` is the display window's (width, height): every decoded channel has that
+    size, its data window placed in it (see :func:`read_exr`).
+    """
 
     channels: dict[str, np.ndarray]
     header: dict
-    size: tuple[int, int]  # (width, height) of the first part
+    size: tuple[int, int]  # (width, height) of the first part's display window
     chunk_counts: list[int]  # chunks of each part, in file order
     path: str = ""
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """What the headers say, checked: enough to decide what to decode."""
+
+    path: Path
+    headers: list[dict]
+    declared: list[list[str]]  # channel names of each part
+    boxes: list[tuple[int, int, int, int]]  # data window of each part: x0, y0, x1, y1 (inclusive)
+    display: tuple[int, int, int, int]  # the first part's display window
+    chunk_counts: list[int]
+    values: int  # decoded values (pixels x channels over the data windows)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        x0, y0, x1, y1 = self.display
+        return x1 - x0 + 1, y1 - y0 + 1
+
+    def merged_header(self) -> dict:
+        header: dict = {}
+        for part_header in self.headers:
+            for key, value in part_header.items():
+                header.setdefault(key, value)
+        return header
 
 
 def read_exr(path: str | os.PathLike, *, header_only: bool = False,
@@ -54,27 +92,44 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False,
     The headers are read and checked first: a file that is not a regular file
     (a folder, a FIFO, a device: never opened), unreadable, damaged (any
     exception from OpenEXR or from decoding its names), holding several views,
-    or declaring more than ``max_pixels`` decoded values (pixels x channels,
-    summed over parts; None for no limit) is refused with a one-line PassError
-    before any pixel memory is allocated.  Running out of memory while decoding
-    is reported as such, not as a damaged file.
+    holding deep data (several samples per pixel), or declaring more than
+    ``max_pixels`` decoded values (pixels x channels, summed over parts, over the
+    data windows and over the display window; None for no limit) is refused with
+    a one-line PassError before any pixel memory is allocated.  Running out of
+    memory while decoding is reported as such, not as a damaged file.
+
+    Each channel comes out the size of the display window, as compositors show
+    it: the data window is placed where the header puts it, pixels outside it
+    are 0 (depth channels: 1e10, Blender's background), and parts of a data
+    window reaching outside the display window (overscan) are cut off.
     """
+    layout = _read_layout(path, max_pixels)
+    if header_only:
+        channels = {name: None for names in layout.declared for name in names}
+        return ExrContents(channels, layout.merged_header(), layout.size, layout.chunk_counts, str(layout.path))
+    names = [name for names in layout.declared for name in names]
+    return _decode(layout, set(names), _depth_fills(names, layout.merged_header()))
+
+
+def _read_layout(path: str | os.PathLike, max_pixels: int | None) -> _Layout:
+    """The checked headers of an EXR (see :func:`read_exr`); nothing is decoded."""
     import OpenEXR
 
     path = Path(path)
     _check_readable(path)
     try:
         with open(path, "rb") as handle:
-            magic = handle.read(4)
+            start = handle.read(8)
     except OSError as error:
         raise PassError(f"{path}: cannot read it: {error.strerror or error}") from None
-    if magic != EXR_MAGIC:
+    if start[:4] != EXR_MAGIC:
         raise PassError(f"{path} is not an OpenEXR file (render to OpenEXR MultiLayer in Blender)")
     try:
         with OpenEXR.File(str(path), separate_channels=True, header_only=True) as exr:
             headers = [dict(part.header) for part in exr.parts]
             declared = [[str(c.name) for c in header.get("channels", [])] for header in headers]
-            windows = [_window(header["dataWindow"]) for header in headers]
+            boxes = [_box(header["dataWindow"]) for header in headers]
+            display = _box(headers[0].get("displayWindow", headers[0]["dataWindow"])) if headers else None
             chunk_counts = [int(header.get("chunkCount", 0)) for header in headers]
     except MemoryError:
         raise PassError(f"{path}: out of memory reading the header (damaged header?)") from None
@@ -85,41 +140,74 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False,
     odd = next((name for names in declared for name in names if not name.isprintable()), None)
     if odd is not None:
         raise PassError(f"{path}: the channel name {odd!r} has control characters (damaged header?)")
+    _check_deep(path, headers, len(start) == 8 and struct.unpack("<i", start[4:])[0] & _NON_IMAGE_FLAG)
+    for header in headers[1:]:
+        other = _box(header.get("displayWindow", header["dataWindow"]))
+        if other != display:
+            name = header.get("name", "a part")
+            raise PassError(
+                f"{path}: passes have different sizes: the display window of {str(headers[0].get('name', 'the first part'))!r} "
+                f"is {_size(display)[0]}x{_size(display)[1]} but {str(name)!r}'s is {_size(other)[0]}x{_size(other)[1]}; "
+                "render them together"
+            )
     _check_views(path, headers, declared)
+    windows = [_size(box) for box in boxes]
     values = sum(w * h * len(names) for (w, h), names in zip(windows, declared))
-    if max_pixels is not None and values > max_pixels:
-        width, height = windows[0]
+    layout = _Layout(path, headers, declared, boxes, display, chunk_counts, values)
+    width, height = layout.size
+    placed = width * height * sum(map(len, declared)) if any(box != display for box in boxes) else 0
+    if max_pixels is not None and max(values, placed) > max_pixels:
+        if placed > values:
+            what, count = f"a display window of {width}x{height} pixels", placed
+        else:
+            (w, h), count = windows[0], values
+            what = f"{w}x{h} pixels"
         raise PassError(
-            f"{path}: declares {width}x{height} pixels x {sum(map(len, declared))} channels = "
-            f"{values / 1e9:.2f} G values ({values * 4 / 1e9:.1f} GB decoded), over the limit of "
+            f"{path}: declares {what} x {sum(map(len, declared))} channels = "
+            f"{count / 1e9:.2f} G values ({count * 4 / 1e9:.1f} GB decoded), over the limit of "
             f"{max_pixels / 1e9:.2f} G; if the file is right, raise the limit (--max-pixels, max_pixels=)"
         )
-    header: dict = {}
-    for part_header in headers:
-        for key, value in part_header.items():
-            header.setdefault(key, value)
-    size = windows[0]
+    return layout
+
+
+def _check_deep(path: Path, headers: list[dict], flagged: bool) -> None:
+    """Refuse deep parts (their sample counts are not in the header: no limit can be checked)."""
+    deep = [header for header in headers if "deep" in str(header.get("type", "")).lower()]
+    if not deep and not flagged:
+        return
+    name = next((str(h["name"]) for h in deep if h.get("name")), None) if len(headers) > 1 else None
+    what = f"its part {name!r} is" if name else "it is"
+    raise PassError(f"{path}: {what} a deep image (several samples per pixel, not read); {_DEEP_HINT}")
+
+
+def _decode(layout: _Layout, keep: set[str], fills: dict[str, float]) -> ExrContents:
+    """Decode the file; keep the channels named in ``keep``, placed in the display window."""
+    import OpenEXR
+
+    path, values = layout.path, layout.values
+    size = layout.size
     channels: dict[str, np.ndarray] = {}
-    if header_only:
-        for names in declared:
-            channels.update(dict.fromkeys(names))
-        return ExrContents(channels, header, size, chunk_counts, str(path))
     said: list[str] = []  # what OpenEXR printed meanwhile (it reports some failures only there)
     try:
         with _output_captured(said), OpenEXR.File(str(path), separate_channels=True) as exr:
-            for part in exr.parts:
+            for part, box in zip(exr.parts, layout.boxes):
                 for name, channel in part.channels.items():
-                    channels[name] = channel.pixels
+                    if name in keep:
+                        pixels = channel.pixels
+                        if box != layout.display and pixels is not None:
+                            pixels = _placed(pixels, box, layout.display, fills.get(name, 0.0))
+                        channels[name] = pixels
     except MemoryError:
         raise PassError(_out_of_memory(path, size, values)) from None
     except Exception as error:  # noqa: BLE001
         if _is_memory_error(error):
             raise PassError(_out_of_memory(path, size, values)) from None
         raise PassError(f"{path}: cannot read it as OpenEXR (truncated or damaged file?): {_reason(error)}") from None
-    expected = [name for names in declared for name in names]
+    expected = [name for names in layout.declared for name in names if name in keep]
     if set(expected) != set(channels):
         missing = set(expected) - set(channels)
-        if _is_memory_error(" ".join(said)) or _cannot_allocate(windows, declared, missing):
+        windows = [_size(box) for box in layout.boxes]
+        if _is_memory_error(" ".join(said)) or _cannot_allocate(windows, layout.declared, missing):
             raise PassError(_out_of_memory(path, size, values))
         shown = sorted(missing)
         lost = ", ".join(shown[:3]) + (f" and {len(shown) - 3} more" if len(shown) > 3 else "")
@@ -131,7 +219,31 @@ def read_exr(path: str | os.PathLike, *, header_only: bool = False,
     if said:  # the read went well: what was printed meanwhile (maybe not OpenEXR's) goes on to stderr
         with contextlib.suppress(Exception):
             sys.stderr.write("\n".join(said) + "\n")
-    return ExrContents(channels, header, size, chunk_counts, str(path))
+    return ExrContents(channels, layout.merged_header(), size, layout.chunk_counts, str(path))
+
+
+def _placed(pixels: np.ndarray, box, display, fill: float) -> np.ndarray:
+    """``pixels`` (the data window ``box``) placed in a new array the size of ``display``."""
+    x0, y0, x1, y1 = box
+    dx0, dy0, dx1, dy1 = display
+    dtype = np.float32 if pixels.dtype.kind == "f" else pixels.dtype
+    out = np.full((dy1 - dy0 + 1, dx1 - dx0 + 1), fill if pixels.dtype.kind == "f" else 0, dtype=dtype)
+    left, top, right, bottom = max(x0, dx0), max(y0, dy0), min(x1, dx1), min(y1, dy1)
+    if left <= right and top <= bottom and pixels.shape == (y1 - y0 + 1, x1 - x0 + 1):
+        out[top - dy0:bottom - dy0 + 1, left - dx0:right - dx0 + 1] = \
+            pixels[top - y0:bottom - y0 + 1, left - x0:right - x0 + 1]
+    elif pixels.shape != (y1 - y0 + 1, x1 - x0 + 1):  # subsampled: leave it as it is
+        return pixels
+    return out
+
+
+def _depth_fills(names, header) -> dict[str, float]:
+    """Background for the depth channels outside the data window: Blender's 1e10."""
+    contents = ExrContents(dict.fromkeys(names), header, (0, 0), [])
+    with contextlib.suppress(PassError):
+        found, _ = _find_roles(contents, "", None, None)
+        return {name: BACKGROUND_FILL for name in found.get("depth", [])}
+    return {}
 
 
 @contextlib.contextmanager
@@ -204,11 +316,19 @@ def _check_readable(path: Path) -> None:
         raise PassError(f"{path} is {kind}, not an EXR file: copy the frame to a file first")
 
 
-def _window(box) -> tuple[int, int]:
+def _box(box) -> tuple[int, int, int, int]:
+    """A header's box2i as (x0, y0, x1, y1), inclusive; ValueError if it is empty."""
     (x0, y0), (x1, y1) = box
-    width, height = int(x1) - int(x0) + 1, int(y1) - int(y0) + 1
+    result = int(x0), int(y0), int(x1), int(y1)
+    _size(result)
+    return result
+
+
+def _size(box) -> tuple[int, int]:
+    x0, y0, x1, y1 = box
+    width, height = x1 - x0 + 1, y1 - y0 + 1
     if width < 1 or height < 1:
-        raise ValueError(f"empty data window {width}x{height}")
+        raise ValueError(f"empty window {width}x{height}")
     return width, height
 
 
@@ -309,14 +429,22 @@ def read_passes(
     Every problem with the file is a
     PassError naming it (see :func:`read_exr`).
     """
-    contents = read_exr(path, max_pixels=max_pixels)
-    found, layer_name = _find_roles(contents, str(path), layer, pass_map)
-    arrays = _role_arrays(contents, found)
-    missing = [role for role in REQUIRED_ROLES if role not in arrays]
-    if missing:
-        raise PassError(_missing_message(path, missing, contents, layer_name))
-    matrix = _camera_matrix(path, contents.header.get("worldToCamera"))
-    ndc = _camera_matrix(path, contents.header.get("worldToNDC"), "worldToNDC")
+    layout = _read_layout(path, max_pixels)
+    names = [name for part_names in layout.declared for name in part_names]
+    outline = ExrContents(dict.fromkeys(names), layout.merged_header(), layout.size, layout.chunk_counts, str(path))
+    found, layer_name = _find_roles(outline, str(path), layer, pass_map)
+    missing = [role for role in REQUIRED_ROLES if role not in found]
+    if missing:  # said from the header, before anything is decoded
+        raise PassError(_missing_message(path, missing, outline, layer_name))
+    matrix = _camera_matrix(path, outline.header.get("worldToCamera"))
+    ndc = _camera_matrix(path, outline.header.get("worldToNDC"), "worldToNDC")
+    # Only the channels of the roles found are kept, each freed once its role's array is built.
+    keep = {name for channel_names in found.values() for name in channel_names}
+    contents = _decode(layout, keep, {name: BACKGROUND_FILL for name in found["depth"]})
+    _warn_lossy_half_depth(path, layout, contents.channels, found["depth"])
+    arrays = _role_arrays(contents.channels, found)
+    del contents
+    _replace_bad_values(path, arrays)
     return Passes(
         depth=arrays["depth"],
         normal=arrays["normal"],
@@ -395,21 +523,82 @@ def _find_roles(contents: ExrContents, path: str, layer: str | None, pass_map):
     return found, layer_name
 
 
-def _role_arrays(contents: ExrContents, found: dict[str, list[str]]) -> dict[str, np.ndarray]:
-    """The pixels of each role found: one plane, or three stored channel by channel."""
+def _role_arrays(channels: dict[str, np.ndarray], found: dict[str, list[str]]) -> dict[str, np.ndarray]:
+    """The pixels of each role found: one plane, or three stored channel by channel.
+
+    Takes the channels out of ``channels`` as their last role is built, so that at
+    most one role's worth of memory is held twice.
+    """
+    last_use = {name: role for role, channel_names in found.items() for name in channel_names}
     arrays = {}
     for role, channel_names in found.items():
-        stack = [contents.channels[name] for name in channel_names]
-        if role == "light" and len(stack) == 6:
-            arrays[role] = np.moveaxis(np.stack(stack[:3], axis=0) + np.stack(stack[3:], axis=0), 0, -1)
-        elif role in _ID_ROLES:  # one channel, or Cryptomatte ranks
+        stack = [channels[name] for name in channel_names]
+        if role in _ID_ROLES:  # one channel, or Cryptomatte ranks
             arrays[role] = (cryptomatte.top_ids(stack[0::2], stack[1::2]) if len(stack) > 1
                             else np.asarray(stack[0], dtype=np.float32))
         elif len(stack) == 1:
             arrays[role] = stack[0]
         else:  # channel by channel in memory, indexed as (H, W, 3)
-            arrays[role] = np.moveaxis(np.stack(stack, axis=0), 0, -1)
+            planes = np.empty((3, *stack[0].shape), np.float32)
+            for index in range(3):
+                planes[index] = stack[index]
+                if len(stack) == 6:  # light: direct + indirect
+                    planes[index] += stack[3 + index]
+            arrays[role] = np.moveaxis(planes, 0, -1)
+        del stack
+        for name in channel_names:
+            if last_use.get(name) == role:
+                channels.pop(name, None)
     return arrays
+
+
+def _replace_bad_values(path, arrays: dict[str, np.ndarray]) -> None:
+    """NaN and inf: depth becomes background (1e10), other passes 0, said in one warning.
+
+    Arrays are changed in place (they are this read's own); float16 planes become float32.
+    """
+    import warnings
+
+    from ..errors import ToonWarning
+
+    bad_roles, bad_pixels = [], 0
+    for role, array in arrays.items():
+        if role in _ID_ROLES or array.dtype.kind != "f":
+            continue
+        if array.dtype != np.float32:
+            array = arrays[role] = np.asarray(array, np.float32)
+        bad = ~np.isfinite(array)
+        if not bad.any():
+            continue
+        if role == "depth":
+            array[bad] = BACKGROUND_FILL
+            continue
+        array[bad] = 0.0
+        bad_roles.append(role)
+        bad_pixels = max(bad_pixels, int(np.count_nonzero(bad.any(axis=-1) if bad.ndim == 3 else bad)))
+    if bad_roles:
+        warnings.warn(ToonWarning(
+            f"{path}: NaN or infinite values in {', '.join(bad_roles)} (up to {bad_pixels} pixel(s)): read as 0"))
+
+
+def _warn_lossy_half_depth(path, layout: _Layout, channels: dict[str, np.ndarray], depth_names: list[str]) -> None:
+    """One warning when depth is stored in half floats with a lossy compression (B44, DWA):
+    Blender's background depth (1e10) is beyond half floats, and these compressions lose it."""
+    import warnings
+
+    from ..errors import ToonWarning
+
+    for name in depth_names:
+        if channels.get(name) is None or channels[name].dtype != np.float16:
+            continue
+        part = next(i for i, names in enumerate(layout.declared) if name in names)
+        compression = str(layout.headers[part].get("compression", "")).rsplit(".", 1)[-1]
+        kind = compression.removesuffix("_COMPRESSION")
+        if kind in _LOSSY:
+            warnings.warn(ToonWarning(
+                f"{path}: depth is stored in half floats with {kind} (lossy) compression, which loses the "
+                "background's depth and blurs edges: write depth as full float, or with ZIP or PIZ"))
+            return
 
 
 def _mapped_channels(path: str, role: str, name: str, names: list[str]) -> list[str]:
