@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backends import compiled_as
 from . import neighbours as nb
 
 
@@ -47,6 +48,7 @@ def pen_ink(intensity: np.ndarray, drawable: np.ndarray, **options) -> np.ndarra
     return nb.mark_pairs(intensity.shape, pen_ink_pairs(intensity, drawable, **options))
 
 
+@compiled_as("pen.pen_ink_pairs")
 def pen_ink_pairs(
     intensity: np.ndarray,
     drawable: np.ndarray,
@@ -147,6 +149,7 @@ def first_line(white_threshold: float, *, layers: int = 50, curve: str = "square
     return np.floor(white + np.float32(1e-3)) + np.float32(1)
 
 
+@compiled_as("pen.drawable_level")
 def drawable_level(intensity: np.ndarray, drawable: np.ndarray, *, layers: int = 50,
                    curve: str = "square") -> np.ndarray:
     """(H, W) float32 :func:`hatching_level`, and a level far beyond any band outside ``drawable``
@@ -156,6 +159,7 @@ def drawable_level(intensity: np.ndarray, drawable: np.ndarray, *, layers: int =
     return level
 
 
+@compiled_as("pen.jumps")
 def jumps(level: np.ndarray, breaks: dict | None = None) -> tuple[dict, dict]:
     """``({axis: steps}, {axis: jumped})``: the level's step across each pair of 4-neighbours
     (second minus first, float32 pair images), and the pairs across a discontinuity (bool): more
@@ -170,6 +174,7 @@ def jumps(level: np.ndarray, breaks: dict | None = None) -> tuple[dict, dict]:
     return steps, jumped
 
 
+@compiled_as("pen._contour_coverage")
 def _contour_coverage(level, steps, jumped, width, blank, first_line):
     """:func:`hatching_coverage` from the level, its steps and jumps (pair images over the same rows).
 
@@ -314,6 +319,15 @@ def jump_pairs(
     return out
 
 
+@compiled_as("pen.jumps_and_marks")
+def jumps_and_marks(intensity: np.ndarray, drawable: np.ndarray, level: np.ndarray, breaks: dict | None = None, *,
+                    white_threshold: float = 0.8) -> tuple[dict, dict, dict]:
+    """``(steps, jumped, marks)``: :func:`jumps` of ``level`` and ``breaks``, and :func:`jump_pairs` of
+    those jumps (the compiled kernel finds both in one pass over the pairs)."""
+    steps, jumped = jumps.reference(level, breaks)
+    return steps, jumped, jump_pairs(intensity, drawable, jumped, level, white_threshold=white_threshold)
+
+
 # The pen style's entry in the style table (see toon_core/styles/stylize.py).
 
 from . import compose  # noqa: E402
@@ -336,10 +350,11 @@ def draw(work, params: PenParams, out: np.ndarray) -> None:
         return
     level = drawable_level(intensity, drawable, layers=params.layers, curve=params.curve)
     outer = work.outer_pairs(params)
-    steps, jumped = jumps(level, {axis: outer[axis][0] | outer[axis][1] for axis in nb.AXES})
-    # the band edges at jumps, over every row: their anti-aliasing looks along the line
-    across = work.ink(jump_pairs(intensity, drawable, jumped, level, white_threshold=params.white_threshold),
-                      params)
+    steps, jumped, marks = jumps_and_marks(intensity, drawable, level,
+                                           {axis: outer[axis][0] | outer[axis][1] for axis in nb.AXES},
+                                           white_threshold=params.white_threshold)
+    # the band edges at jumps (marks), over every row: their anti-aliasing looks along the line
+    across = work.ink(marks, params)
     rows = slice(max(kept.start - 1, 0), min(kept.stop + 1, height))  # slopes read a row each side
     pair_rows = slice(rows.start, rows.stop - 1)
     contours = _contour_coverage(
