@@ -17,8 +17,6 @@ so the results agree exactly.  Nothing reads across an image border or a row's e
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
@@ -34,54 +32,82 @@ ZERO = np.float32(0)
 
 @device
 def _maximum(a, b):
-    """np.maximum of two float32: NaN when either is NaN."""
-    if math.isnan(a) or math.isnan(b):
-        return np.float32(np.nan)
-    return a if a >= b else b
+    """np.maximum of two float32: NaN when either is NaN (neither comparison holds)."""
+    return a if a >= b else (b if b > a else a + b)
 
 
 @device
 def _minimum(a, b):
-    """np.minimum of two float32: NaN when either is NaN."""
-    if math.isnan(a) or math.isnan(b):
-        return np.float32(np.nan)
-    return a if a <= b else b
+    """np.minimum of two float32: NaN when either is NaN (neither comparison holds)."""
+    return a if a <= b else (b if b < a else a + b)
+
+
+@pixel_kernel
+def _inverse_kernel(depth, inverse):
+    """inverse (H, W) float32: 1 / depth (0 for inf, NaN for NaN), as the reference's test reads it."""
+    height, width = depth.shape
+    for row in numba.prange(height):
+        for col in range(width):
+            inverse[row, col] = np.float32(1) / depth[row, col]
 
 
 @device
-def _inverse_step(depth, row, col, down, across):
-    """|1/depth| step between pixel (row, col) and the next one along (down, across)."""
-    near = np.float32(1) / depth[row, col]
-    far = np.float32(1) / depth[row + down, col + across]
-    return abs(far - near)
-
-
-@device
-def _same_surface(foreground, depth, normal, identity, has_identity, row, col, down, across, has_sides):
+def _same_surface(foreground, inverse, normal, identity, row, col, down, across, has_sides):
     """Whether pixel (row, col) and the next one along (down, across) lie on one smooth surface.
 
     The next pixel must be inside the image; ``has_sides``: the pixels before (row, col) and
-    after the next one are inside too, so the steps in inverse depth on either side are known."""
+    after the next one are inside too, so the steps in inverse depth on either side are known
+    (a constant at each call: the loops calling this vectorise)."""
     row2, col2 = row + down, col + across
-    if not (foreground[row, col] and foreground[row2, col2]):
-        return False
-    if has_identity and not (identity[row, col] == identity[row2, col2]):
-        return False
     crease = normal[row, col, 0] * normal[row2, col2, 0]
     crease += normal[row, col, 1] * normal[row2, col2, 1]
     crease += normal[row, col, 2] * normal[row2, col2, 2]
-    if not crease >= CREASE_COSINE:  # also NaN
-        return False
     # a discontinuity: the step in inverse depth exceeds DEPTH_STEP of the inverse depth and
     # DEPTH_STEP_RATIO times the smaller of the steps before and after (a plane has them equal)
-    step = _inverse_step(depth, row, col, down, across)
-    limit = _maximum((np.float32(1) / depth[row, col]) * DEPTH_STEP,
-                     (np.float32(1) / depth[row2, col2]) * DEPTH_STEP)
+    step = abs(inverse[row2, col2] - inverse[row, col])
+    limit = _maximum(inverse[row, col] * DEPTH_STEP, inverse[row2, col2] * DEPTH_STEP)
     if has_sides:
-        before = _inverse_step(depth, row - down, col - across, down, across)
-        after = _inverse_step(depth, row2, col2, down, across)
+        before = abs(inverse[row, col] - inverse[row - down, col - across])
+        after = abs(inverse[row2 + down, col2 + across] - inverse[row2, col2])
         limit = _maximum(limit, _minimum(before, after) * DEPTH_STEP_RATIO)
-    return step <= limit
+    # all five at once (& of booleans, no short-circuit: the loop over the row vectorises)
+    return (foreground[row, col] & foreground[row2, col2] & (identity[row, col] == identity[row2, col2])
+            & (crease >= CREASE_COSINE) & (step <= limit))  # False for NaN too
+
+
+@pixel_kernel
+def _row_link_kernel(foreground, inverse, normal, identity, linked):
+    """linked[row, col]: pixel (row, col) and its right neighbour lie on one smooth surface.
+
+    foreground (H, W) bool; inverse (H, W) float32 inverse planar depth (1 / scene units);
+    normal (H, W, 3) float32 unit normals; identity (H, W) object labels; linked (H, W) bool,
+    False in the last column.  A row's first and last links have no step before / after them."""
+    height, width = foreground.shape
+    for row in numba.prange(height):
+        for col in range(1, width - 2):
+            linked[row, col] = _same_surface(foreground, inverse, normal, identity, row, col, 0, 1, True)
+        for col in (0, width - 2):
+            if 0 <= col < width - 1:
+                linked[row, col] = _same_surface(foreground, inverse, normal, identity, row, col, 0, 1, False)
+        linked[row, width - 1] = False
+
+
+@pixel_kernel
+def _column_link_kernel(foreground, inverse, normal, identity, linked):
+    """linked[row, col]: pixel (row, col) and the one below lie on one smooth surface (as
+    :func:`_row_link_kernel`); False in the last row.  The first and last rows' links have no
+    step before / after them."""
+    height, width = foreground.shape
+    for row in numba.prange(height):
+        if row + 1 >= height:
+            for col in range(width):
+                linked[row, col] = False
+        elif row >= 1 and row + 2 < height:
+            for col in range(width):
+                linked[row, col] = _same_surface(foreground, inverse, normal, identity, row, col, 1, 0, True)
+        else:
+            for col in range(width):
+                linked[row, col] = _same_surface(foreground, inverse, normal, identity, row, col, 1, 0, False)
 
 
 @device
@@ -94,100 +120,170 @@ def _lit_alike(guide, row, col, down, across, shadow_ratio):
 
 
 @pixel_kernel
-def _link_kernel(foreground, depth, normal, identity, has_identity, guide, has_guide, shadow_ratio,
-                 down, across, linked):
-    """linked[row, col]: pixel (row, col) links to (row + down, col + across); False at the border.
-
-    foreground (H, W) bool; depth (H, W) float32 planar depth; normal (H, W, 3) float32 unit
-    normals; identity (H, W) labels (read when ``has_identity``); guide (H, W) float32 light
-    luminance (read when ``has_guide``); (down, across) = (0, 1) along rows or (1, 0) down columns."""
-    height, width = foreground.shape
+def _shadow_kernel(guide, shadow_ratio, down, across, linked):
+    """Break the links (row, col) -> (row + down, col + across) that cross a sharp shadow edge
+    (:func:`_lit_alike`), where the pixels before and after the link are inside the image;
+    guide (H, W) float32 light luminance; linked (H, W) bool, updated in place."""
+    height, width = linked.shape
     for row in numba.prange(height):
         for col in range(width):
-            inside = row + down < height and col + across < width
             has_sides = (row - down >= 0 and col - across >= 0
                          and row + 2 * down < height and col + 2 * across < width)
-            link = inside and _same_surface(foreground, depth, normal, identity, has_identity,
-                                            row, col, down, across, has_sides)
-            if link and has_guide and has_sides:
-                link = _lit_alike(guide, row, col, down, across, shadow_ratio)
-            linked[row, col] = link
+            if linked[row, col] and has_sides:
+                linked[row, col] = _lit_alike(guide, row, col, down, across, shadow_ratio)
 
 
 @device
-def _reach(linked, row, col, down, across, sign, stride, half):
-    """How many strides (up to ``half``) pixel (row, col) reaches along sign x (down, across)
-    through unbroken links (linked[p] joins p and the next pixel along (down, across))."""
-    height, width = linked.shape
-    for k in range(half):
-        for j in range(stride):
-            offset = k * stride + j
-            if sign > 0:  # the link from the pixel at offset to the next one
-                link_row, link_col = row + offset * down, col + offset * across
-            else:  # the link into the pixel at -offset from the one before it
-                link_row, link_col = row - (offset + 1) * down, col - (offset + 1) * across
-            if link_row < 0 or link_col < 0 or link_row >= height or link_col >= width:
-                return k
-            if not linked[link_row, link_col]:
-                return k
-    return half
+def _clean(value, foreground):
+    """The light the reference averages: NaN and negatives 0, inf clipped to LIGHT_CEILING,
+    background 0."""
+    if not value > ZERO:  # negative or NaN
+        value = ZERO
+    if value > LIGHT_CEILING:
+        value = LIGHT_CEILING
+    return value if foreground else ZERO
+
+
+@device
+def _count_reached(ahead, behind, stride, half, count):
+    """count (W,) float32: 1 + the pixels at 1..half strides either side reached through unbroken
+    links; ahead / behind (W,) float32: the unbroken links from each pixel forward / backward."""
+    one, none = np.float32(1), np.float32(0)
+    for col in range(count.size):
+        count[col] = one
+    for k in range(1, half + 1):
+        links = np.float32(k * stride)  # the links it takes to be k strides away
+        for col in range(count.size):
+            count[col] += (one if ahead[col] >= links else none) + (one if behind[col] >= links else none)
+
+
+@device
+def _linked_mean(source, ahead, behind, stride, half, count, total):
+    """total (W,): the mean of the line ``source`` (W,) over each pixel and those 1..half strides
+    either side that it reaches (``ahead``, ``behind``, ``count``: :func:`_count_reached`).
+    Sums in the reference's order: the pixel, + 1 stride on, + 1 back, + 2 on, ..."""
+    width = source.size
+    one, none = np.float32(1), np.float32(0)
+    for col in range(width):
+        total[col] = source[col]
+    for k in range(1, half + 1):
+        reach = k * stride
+        links = np.float32(reach)
+        # the pixel ``reach`` on / back as a view from col 0 (simple indices: the loops vectorise)
+        on = source[reach:]
+        for col in range(width - reach):
+            total[col] += (one if ahead[col] >= links else none) * on[col]
+        at, back = total[reach:], behind[reach:]
+        for col in range(width - reach):  # pixel col + reach gains the one reach back (col)
+            at[col] += (one if back[col] >= links else none) * source[col]
+    for col in range(width):
+        total[col] /= count[col]
 
 
 @pixel_kernel
-def _box_kernel(values, linked, down, across, stride, half, out):
-    """out[c, row, col]: the mean of values[c] over the pixels (row, col) reaches through unbroken
-    links at offsets -half..half strides along (down, across); values, out (C, H, W) float32."""
-    channels, height, width = values.shape
+def _row_pass_kernel(light, foreground, linked, strides, halves, out):
+    """out[c, row]: the cleaned light[c, row] averaged along its row through the box stages
+    (strides[i], halves[i]) in turn, each over the pixels reached through unbroken links.
+
+    light, out (C, H, W) float32; foreground (H, W) bool; linked (H, W) bool: (row, col) links
+    to (row, col + 1) (False in the last column); strides, halves (S,) int64 (box_stages)."""
+    channels, height, width = light.shape
+    most = 0  # the links the widest stage needs
+    for stage in range(strides.size):
+        most = max(most, strides[stage] * halves[stage])
     for row in numba.prange(height):
+        ahead = np.empty(width, np.float32)  # unbroken links to the right of each pixel (up to most)
+        behind = np.empty(width, np.float32)  # ... and to its left
+        run = 0
+        for col in range(width - 1, -1, -1):
+            run = min(run + 1, most) if linked[row, col] else 0
+            ahead[col] = run
+        run = 0
         for col in range(width):
-            right = _reach(linked, row, col, down, across, 1, stride, half)
-            left = _reach(linked, row, col, down, across, -1, stride, half)
-            count = np.float32(1 + right + left)
-            for c in range(channels):
-                total = values[c, row, col]
-                for k in range(1, half + 1):  # the reference's order: +k then -k
-                    if k <= right:
-                        total += values[c, row + k * stride * down, col + k * stride * across]
-                    if k <= left:
-                        total += values[c, row - k * stride * down, col - k * stride * across]
-                out[c, row, col] = total / count
+            behind[col] = run
+            run = min(run + 1, most) if linked[row, col] else 0
+        counts = np.empty((strides.size, width), np.float32)
+        for stage in range(strides.size):
+            _count_reached(ahead, behind, strides[stage], halves[stage], counts[stage])
+        line = np.empty((2, width), np.float32)  # each stage reads one and writes the other
+        for c in range(channels):
+            for col in range(width):
+                line[0, col] = _clean(light[c, row, col], foreground[row, col])
+            for stage in range(strides.size):
+                _linked_mean(line[stage % 2], ahead, behind, strides[stage], halves[stage], counts[stage],
+                             line[(stage + 1) % 2])
+            result = line[strides.size % 2]
+            for col in range(width):
+                out[c, row, col] = result[col]
 
 
 @pixel_kernel
-def _clean_kernel(light, foreground, out):
-    """out[c]: light[c] with NaN and negatives as 0, inf clipped to LIGHT_CEILING, background 0."""
+def _column_stage_kernel(values, linked, stride, half, out):
+    """out[c, row, col]: the mean of values[c] over (row, col) and the pixels 1..half strides
+    above and below it reached through unbroken links down the column (the rows' order of sums).
+
+    values, out (C, H, W) float32; linked (H, W) bool: (row, col) links to (row + 1, col)."""
+    channels, height, width = values.shape
+    one, none = np.float32(1), np.float32(0)
+    most = stride * half
+    for row in numba.prange(height):
+        ahead = np.zeros(width, np.float32)  # unbroken links below each pixel (up to most)
+        behind = np.zeros(width, np.float32)  # ... and above it
+        for offset in range(min(most, height - 1 - row)):  # a run that reached offset goes on if the next holds
+            reached = np.float32(offset)
+            for col in range(width):
+                if ahead[col] == reached and linked[row + offset, col]:
+                    ahead[col] = reached + one
+        for offset in range(min(most, row)):
+            reached = np.float32(offset)
+            for col in range(width):
+                if behind[col] == reached and linked[row - 1 - offset, col]:
+                    behind[col] = reached + one
+        count = np.empty(width, np.float32)
+        _count_reached(ahead, behind, stride, half, count)
+        for c in range(channels):
+            total = out[c, row]
+            for col in range(width):
+                total[col] = values[c, row, col]
+            for k in range(1, half + 1):
+                reach = k * stride
+                links = np.float32(reach)
+                if row + reach < height:
+                    below = values[c, row + reach]
+                    for col in range(width):
+                        total[col] += (one if ahead[col] >= links else none) * below[col]
+                if row - reach >= 0:
+                    above = values[c, row - reach]
+                    for col in range(width):
+                        total[col] += (one if behind[col] >= links else none) * above[col]
+            for col in range(width):
+                total[col] /= count[col]
+
+
+@pixel_kernel
+def _guide_kernel(light, foreground, column_sum, out):
+    """out (H, W): the luminance of the cleaned light (C, H, W) (the light itself for one
+    channel); with ``column_sum`` the sum of it over the pixel, the one above and the one below,
+    in that order (the reference's guide for the rows)."""
     channels, height, width = light.shape
     for row in numba.prange(height):
         for col in range(width):
-            for c in range(channels):
-                value = light[c, row, col]
-                if not value > ZERO:  # negative or NaN
-                    value = ZERO
-                if value > LIGHT_CEILING:
-                    value = LIGHT_CEILING
-                out[c, row, col] = value if foreground[row, col] else ZERO
-
-
-@pixel_kernel
-def _guide_kernel(values, column_sum, out):
-    """out: the luminance of values (C, H, W) (the value itself for one channel); with
-    ``column_sum`` the sum of it over the pixel, the one above and the one below, in that order."""
-    channels, height, width = values.shape
-    for row in numba.prange(height):
-        for col in range(width):
-            out[row, col] = _luminance_at(values, row, col, channels)
+            out[row, col] = _luminance_at(light, foreground, row, col, channels)
             if column_sum:
                 if row > 0:
-                    out[row, col] += _luminance_at(values, row - 1, col, channels)
+                    out[row, col] += _luminance_at(light, foreground, row - 1, col, channels)
                 if row + 1 < height:
-                    out[row, col] += _luminance_at(values, row + 1, col, channels)
+                    out[row, col] += _luminance_at(light, foreground, row + 1, col, channels)
 
 
 @device
-def _luminance_at(values, row, col, channels):
+def _luminance_at(light, foreground, row, col, channels):
+    """The luminance of the cleaned light at one pixel."""
+    red = _clean(light[0, row, col], foreground[row, col])
     if channels == 1:
-        return values[0, row, col]
-    return luminance_value(values[0, row, col], values[1, row, col], values[2, row, col])
+        return red
+    return luminance_value(red, _clean(light[1, row, col], foreground[row, col]),
+                           _clean(light[2, row, col], foreground[row, col]))
 
 
 def smooth_light(light, radius, *, foreground, depth, normal, identity=None, shadow_ratio=None,
@@ -206,25 +302,31 @@ def smooth_light(light, radius, *, foreground, depth, normal, identity=None, sha
     foreground = np.ascontiguousarray(foreground, dtype=bool)
     depth = np.ascontiguousarray(depth, dtype=np.float32)
     normal = np.ascontiguousarray(normal, dtype=np.float32)
-    has_identity = identity is not None
-    identity = np.ascontiguousarray(identity) if has_identity else np.zeros((1, 1), np.int32)
-    has_guide = shadow_ratio is not None
-    ratio = np.float32(shadow_ratio if has_guide else 1)
-    guide = np.zeros((height, width) if has_guide else (1, 1), np.float32)
-
-    current = np.empty(planes.shape, np.float32)
-    spare = np.empty(planes.shape, np.float32)
-    _clean_kernel(planes, foreground, current)
-    linked = np.empty((height, width), bool)
+    # without labels every pixel is one object
+    identity = np.zeros((height, width), np.uint8) if identity is None else np.ascontiguousarray(identity)
+    guide = None if shadow_ratio is None else np.empty((height, width), np.float32)
     stages = box_stages(radius)
-    for down, across in ((0, 1), (1, 0)):  # rows, then columns (guided by the rows' result)
-        if has_guide:
-            _guide_kernel(current, across == 1, guide)
-        _link_kernel(foreground, depth, normal, identity, has_identity, guide, has_guide, ratio,
-                     down, across, linked)
-        for stride, half in stages:
-            _box_kernel(current, linked, down, across, stride, half, spare)
-            current, spare = spare, current
+    strides = np.array([stride for stride, _ in stages], np.int64)
+    halves = np.array([half for _, half in stages], np.int64)
+
+    inverse = np.empty((height, width), np.float32)
+    _inverse_kernel(depth, inverse)
+    linked = np.empty((height, width), bool)
+    _row_link_kernel(foreground, inverse, normal, identity, linked)
+    if guide is not None:  # the rows' guide: the light summed over 3 pixels down each column
+        _guide_kernel(planes, foreground, True, guide)
+        _shadow_kernel(guide, np.float32(shadow_ratio), 0, 1, linked)
+    current = np.empty(planes.shape, np.float32)
+    _row_pass_kernel(planes, foreground, linked, strides, halves, current)
+
+    _column_link_kernel(foreground, inverse, normal, identity, linked)
+    if guide is not None:  # the columns' guide: the light the rows smoothed
+        _guide_kernel(current, foreground, False, guide)
+        _shadow_kernel(guide, np.float32(shadow_ratio), 1, 0, linked)
+    spare = np.empty(planes.shape, np.float32)
+    for stride, half in stages:
+        _column_stage_kernel(current, linked, stride, half, spare)
+        current, spare = spare, current
     if light.ndim == 2:
         return current[0]
     return np.moveaxis(current, 0, -1)  # (H, W, C), stored channel by channel as the reference's
