@@ -44,7 +44,7 @@ def test_the_last_run_of_hashes_in_the_file_name_is_the_frame():
     assert frame_path("a_#_b_###.exr", 7) == "a_#_b_007.exr"
     assert frame_path("out#2/x_####.png", 12) == "out#2/x_0012.png"
     assert frame_path("out#2/x.png", 12) == "out#2/x0012.png"
-    assert frame_path("shot_####.exr", -3) == "shot_-003.exr"
+    assert frame_path("shot_####.exr", -3) == "shot_-0003.exr"  # as Blender's frame_path(frame=-3) writes it
     assert has_frame_placeholder("a/b_##.png") and not has_frame_placeholder("out#2/x.png")
 
 

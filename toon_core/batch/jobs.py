@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from ..errors import ParameterError
+from ..io.atomic import name_too_long
 from ..io.frames import frame_path, has_frame_placeholder, output_path, parse_frames
 
 OK = 0  # every frame written (or skipped)
@@ -116,7 +117,7 @@ def plan_jobs(
         raise ParameterError(f"--frames needs a frame pattern input such as shot_####.exr, got {', '.join(inputs)}")
     sources: list[tuple[Path, int | None]] = []
     for item in inputs:
-        if has_frame_placeholder(item):
+        if has_frame_placeholder(item) and not (frames is None and os.path.isfile(item)):  # an existing file is itself
             if frames is None:
                 raise ParameterError(f"input {item!r} is a frame pattern: say which frames with --frames, e.g. --frames 1-24")
             sources.extend((Path(frame_path(item, f)), f) for f in parse_frames(frames))
@@ -125,7 +126,7 @@ def plan_jobs(
     if not sources:
         raise ParameterError("no input files given")
 
-    to_folder = output.endswith(("/", os.sep)) or Path(output).is_dir()
+    to_folder = output.endswith(("/", os.sep)) or _is_folder(output)
     if to_folder:
         template = str(Path(output) / "{stem}_{style}.png")
     else:
@@ -133,10 +134,13 @@ def plan_jobs(
         check_output_pattern(template, style_names, several_frames=len(sources) > 1)
     jobs = []
     for source, frame in sources:
-        if has_frame_placeholder(template) and frame is None:
+        if not to_folder and has_frame_placeholder(template) and frame is None:
             raise ParameterError(f"{source}: no frame number in the file name to fill #### in the output")
-        filled = template.replace("{stem}", source.stem)
-        jobs.append(FrameJob(frame, source, {s: Path(output_path(filled, frame, s)) for s in style_names}))
+        if to_folder:  # the input's name as it is: its own {style} or # are not placeholders
+            outputs = {s: Path(output) / f"{source.stem}_{s}.png" for s in style_names}
+        else:
+            outputs = {s: Path(output_path(template, frame, s)) for s in style_names}
+        jobs.append(FrameJob(frame, source, outputs))
     check_collisions(jobs)
     if create_folders:
         make_folders(jobs)
@@ -198,6 +202,8 @@ def check_collisions(jobs: Sequence[FrameJob]) -> None:
     owners: dict[str, tuple[FrameJob, str]] = {}
     for job in jobs:
         for style, path in job.outputs.items():
+            if (too_long := name_too_long(path)) is not None:
+                raise ParameterError(f"output {too_long}")
             key = _resolved(path)
             if key in inputs:
                 raise ParameterError(f"output {path} is one of the inputs: choose another output name")
@@ -233,10 +239,15 @@ def make_folders(jobs: Iterable[FrameJob]) -> None:
 
 def skip_existing(jobs: Iterable[FrameJob]) -> tuple[list[FrameJob], list[FrameJob]]:
     """(jobs to run, jobs whose outputs all exist).  Outputs are written whole or not at
-    all (atomic renames), so an existing output is a complete one."""
+    all (atomic renames), so an existing output is a complete one.  The stale temporary
+    files of killed writers in the skipped outputs' folders are removed."""
+    from ..io.atomic import remove_stale_partials
+
     todo, done = [], []
     for job in jobs:
         (done if all(path.is_file() for path in job.outputs.values()) else todo).append(job)
+    # Killed writers' temporary files beside the skipped outputs go now: no job may run to sweep them.
+    remove_stale_partials({path.parent for job in done for path in job.outputs.values()})
     return todo, done
 
 
@@ -244,6 +255,13 @@ def frame_number(path: str | os.PathLike) -> int | None:
     """The last number in a file name's stem: ``shot_0007.exr`` -> 7; None if none."""
     match = re.search(r"(\d+)(?!.*\d)", Path(path).stem)
     return int(match.group(1)) if match else None
+
+
+def _is_folder(path: str) -> bool:
+    try:
+        return Path(path).is_dir()
+    except OSError:  # a name too long, a loop: not a folder (check_collisions says why)
+        return False
 
 
 def _resolved(path: str | os.PathLike) -> str:

@@ -14,6 +14,8 @@ import warnings
 from dataclasses import dataclass
 from typing import Mapping
 
+import numpy as np
+
 from ..errors import ToonWarning
 from ..io.exr import DEFAULT_MAX_PIXELS
 from ..styles.params import StyleParams
@@ -55,9 +57,14 @@ class StylizeWork:
         from ..io.image_io import write_image
 
         started = time.perf_counter()
-        with warnings.catch_warnings(record=True) as caught:
+        numeric: list[str] = []  # NumPy's floating-point complaints: counted, not printed with source lines
+        with warnings.catch_warnings(record=True) as caught, np.errstate(all="call", call=lambda kind, flag: numeric.append(kind)):
             warnings.simplefilter("always", ToonWarning)
             images = self._images(job)
+            if numeric:
+                warnings.warn(ToonWarning(
+                    f"{job.source}: {', '.join(dict.fromkeys(numeric))} met while stylizing; the passes may hold "
+                    "bad values (zero or negative depth, NaN), the image may be wrong there"))
         written = []
         try:
             for style, path in job.outputs.items():

@@ -1,7 +1,8 @@
 """Write files whole or not at all: to a temporary file beside the target, then rename.
 
 The temporary file is hidden and names its writer:
-``.<target name>.<host>.<pid>.<random>.partial<suffix>``.  An exception or a
+``.<target name>.<host>.<pid>.<random>.partial<suffix>`` (a name too long for the file
+system cut and hashed, see :func:`_tag`).  An exception or a
 signal that Python sees (Ctrl-C, SIGTERM turned into an exception) removes it;
 a writer killed outright (SIGKILL, a crash) cannot, so later writers clean up:
 :func:`atomic_path` removes the stale temporary files of its own target, and
@@ -13,6 +14,8 @@ has not changed for :data:`STALE_SECONDS` (a writer on another machine).
 from __future__ import annotations
 
 import contextlib
+import errno
+import hashlib
 import os
 import re
 import socket
@@ -37,7 +40,10 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
     On any exception (KeyboardInterrupt and SystemExit included) the temporary
     file is removed and the target is untouched.  ToonError when the folder is
-    missing, is a file, or is not writable, or when the target is a folder.
+    missing, is a file, or is not writable, when the target is a folder or its
+    name is longer than the file system allows, and when writing fails (disk
+    full, file size limit): the message names ``path``, not the temporary file.
+    A temporary name that would be too long holds a shortened name and a hash.
     """
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
@@ -50,23 +56,84 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         raise ToonError(f"cannot write {target}: the folder {folder} does not exist")
     if target.is_dir():
         raise ToonError(f"cannot write {target}: it is a folder")
-    _remove_stale(folder, target.name)
+    limit = _name_max(folder)
+    size = len(os.fsencode(target.name))
+    if size > limit:
+        raise ToonError(f"cannot write {target}: its file name is {size} bytes long, over the file system's "
+                        f"limit of {limit}: choose a shorter name")
+    suffix = f".partial{target.suffix}" if len(os.fsencode(target.suffix)) <= 16 else ".partial"
+    tag = _tag(target.name, limit - len(os.fsencode(f".{_host()}.{os.getpid()}.{'x' * 8}{suffix}")) - 1)
+    _remove_stale(folder, tag)
     try:
-        handle, temporary = tempfile.mkstemp(
-            prefix=f".{target.name}.{_host()}.{os.getpid()}.", suffix=f".partial{target.suffix}", dir=folder
-        )
+        handle, temporary = tempfile.mkstemp(prefix=f".{tag}.{_host()}.{os.getpid()}.", suffix=suffix, dir=folder)
     except OSError as error:
-        raise ToonError(f"cannot write {target}: {error.strerror} (is the folder writable?)") from None
+        hint = " (is the folder writable?)" if error.errno in (errno.EACCES, errno.EPERM, errno.EROFS) else ""
+        raise ToonError(f"cannot write {target}: {error.strerror or error}{hint}") from None
     os.close(handle)
     temporary = Path(temporary)
     try:
         yield temporary
         os.chmod(temporary, 0o666 & ~_umask())
         os.replace(temporary, target)
-    except BaseException:
+    except BaseException as error:
         with contextlib.suppress(OSError):
             temporary.unlink()
+        reason = _write_failure(error, temporary)
+        if reason is not None:  # the disk is full, a size limit...: say which output, not the temporary name
+            raise ToonError(f"cannot write {target}: {reason}") from None
         raise
+
+
+_HINTS = {errno.EFBIG: " (over the file size limit: ulimit -f?)", errno.ENOSPC: " (the disk is full)",
+          errno.EDQUOT: " (over the disk quota)"}
+
+
+def _write_failure(error: BaseException, temporary: Path) -> str | None:
+    """Why writing failed, for an OSError or an OpenEXR error about the temporary file; else None."""
+    if isinstance(error, OSError) and error.strerror and error.filename in (None, str(temporary), temporary):
+        return f"{error.strerror}{_HINTS.get(error.errno, '')}"
+    if isinstance(error, RuntimeError) and str(temporary) in str(error):  # OpenEXR: 'Failed to write ... "<path>". <why>.'
+        text = " ".join(str(error).split())
+        why = text.split(str(temporary), 1)[1].strip(' ".').rstrip(".")
+        code = next((code for code, name in ((errno.ENOSPC, "No space left"), (errno.EFBIG, "File too large"),
+                                             (errno.EDQUOT, "quota")) if name in why), None)
+        return (why or "OpenEXR could not write it") + _HINTS.get(code, "")
+    return None
+
+
+def name_too_long(path: str | os.PathLike) -> str | None:
+    """Why ``path`` cannot be a file name here (a part longer than the file system allows), or None."""
+    path = Path(path)
+    folder = path.parent
+    while folder != folder.parent and not os.path.isdir(folder):  # isdir: False for a name too long
+        folder = folder.parent
+    limit = _name_max(folder)
+    for part in path.parts:
+        size = len(os.fsencode(part))
+        if size > limit:
+            shown = part if len(part) <= 40 else f"{part[:20]}...{part[-12:]}"
+            return (f"{path}: the name {shown!r} is {size} bytes long, over the file system's limit of {limit}; "
+                    "choose a shorter name")
+    return None
+
+
+def _name_max(folder: Path) -> int:
+    """The longest file name (bytes) the folder's file system takes (255 where it cannot be asked)."""
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return 255
+
+
+def _tag(name: str, room: int) -> str:
+    """``name`` as the temporary file's name holds it: whole if it fits in ``room`` bytes, else cut
+    and made unique again by a hash (``<start of the name>~<8 hex digits>``)."""
+    encoded = os.fsencode(name)
+    if len(encoded) <= room:
+        return name
+    digest = hashlib.sha1(encoded).hexdigest()[:8]
+    head = encoded[:max(1, room - 9)].decode("utf-8", "ignore") or "x"
+    return f"{head}~{digest}"
 
 
 def is_partial(path: str | os.PathLike) -> bool:

@@ -71,18 +71,23 @@ def frame_path(pattern: str, frame: int) -> str:
 
     ``#`` in folder names are kept as they are.  With no ``#`` in the file name,
     four digits are appended (before the extension if the name has one:
-    ``shot.png`` -> ``shot0007.png``).  Negative frames keep their sign
-    (``-0007``), as Blender writes them.
+    ``shot.png`` -> ``shot0007.png``).  Negative frames keep their sign in
+    front of the digits (``####`` -> ``-0007``), as Blender writes them.
     """
     folder, name = _split_name(str(pattern))
     runs = list(_HASHES.finditer(name))
     if runs:
         run = runs[-1]
-        return f"{folder}{name[:run.start()]}{frame:0{len(run.group())}d}{name[run.end():]}"
+        return f"{folder}{name[:run.start()]}{_padded(frame, len(run.group()))}{name[run.end():]}"
     head, dot, extension = name.rpartition(".")
     if dot and head:
-        return f"{folder}{head}{frame:04d}.{extension}"
-    return f"{folder}{name}{frame:04d}"
+        return f"{folder}{head}{_padded(frame, 4)}.{extension}"
+    return f"{folder}{name}{_padded(frame, 4)}"
+
+
+def _padded(frame: int, digits: int) -> str:
+    """``digits`` digits at least, the sign not counted (C's ``%.*d``, as Blender writes frames: -0007)."""
+    return f"{'-' if frame < 0 else ''}{abs(frame):0{digits}d}"
 
 
 def output_path(pattern: str, frame: int | None, style: str) -> str:
