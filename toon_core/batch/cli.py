@@ -254,6 +254,10 @@ def _sigterm_as_interrupt():
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    for at in range(len(argv) - 1, 0, -1):  # "--frames -3--1": argparse would take the range for an option
+        if argv[at - 1] == "--frames" and re.match(r"-\d", argv[at]):
+            argv[at - 1:at + 1] = [f"--frames={argv[at]}"]
     try:
         args = parser.parse_args(argv)
         return args.run(args)
