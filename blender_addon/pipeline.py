@@ -179,8 +179,19 @@ def stylized_frame_path(scene, frame: int) -> Path:
 def save_result(scene, rgba: np.ndarray) -> Path:
     """Write the stylized current frame beside the render output (folders created as Blender does)."""
     path = stylized_frame_path(scene, scene.frame_current)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    _make_folder(path.parent)
     return toon_core.write_image(path, rgba)
+
+
+def _make_folder(folder: Path) -> None:
+    """Create ``folder`` (and its parents); a ToonError saying why it cannot be, not an OSError."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        blocker = next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
+        why = f"{blocker} is a file, not a folder" if blocker else (error.strerror or str(error))
+        raise toon_core.ToonError(f"cannot save the stylized image: cannot create the folder {folder} ({why}); "
+                                  "change the output path (Output Properties ▸ Output)") from None
 
 
 def stylize_written_frame(scene, params: toon_core.StyleParams) -> Path:
@@ -222,7 +233,7 @@ def stylize_kept_frame(kept: KeptFrame, params: toon_core.StyleParams, *, denois
         rgba = toon_core.stylize(toon_core.read_passes(kept.passes), params)
     finally:
         kept.passes.unlink(missing_ok=True)
-    kept.target.parent.mkdir(parents=True, exist_ok=True)
+    _make_folder(kept.target.parent)
     return toon_core.write_image(kept.target, rgba)
 
 

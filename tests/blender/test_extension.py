@@ -571,3 +571,25 @@ def test_animation_render_without_the_toggle_writes_only_the_normal_frames(exten
     assert not scene.toon.stylize_animation
     bpy.ops.render.render(animation=True)
     assert sorted(p.name for p in (tmp_path / "render").iterdir()) == ["turntable_0001.png"]
+
+
+@pytest.mark.parametrize("blocked", ["a file in the way", "a read-only place"])
+def test_save_result_into_a_folder_that_cannot_be_made_reports_it(extension, renders, tmp_path, blocked):
+    """Issue 16, item 18: an error report naming the folder, not an OSError traceback."""
+    scene = tiny_scene()
+    if blocked == "a file in the way":
+        (tmp_path / "blocker").write_text("not a folder")
+        folder = tmp_path / "blocker" / "out"
+    else:
+        folder = Path("/proc/toon_out")  # cannot be created, even by root
+    scene.render.filepath = str(folder / "shot_####")
+    scene.toon.save_result = True
+    with pytest.raises(RuntimeError) as raised:
+        bpy.ops.toon.render_stylized()
+    message = str(raised.value)
+    assert "Traceback" not in message and "OSError" not in message and "Errno" not in message, message
+    assert f"cannot create the folder {folder}" in message
+    if blocked == "a file in the way":
+        assert f"{tmp_path / 'blocker'} is a file, not a folder" in message
+    assert RESULT in bpy.data.images  # the stylized image is still shown
+    assert len(renders) == 1
