@@ -472,7 +472,7 @@ def run(options, *, blender_form: bool, terminal: Terminal) -> int:
             stylize = StylizeWork(dict(options.style_params), bit_depth=options.bit_depth,
                                   supersample=options.supersample)
             if options.scheduler is not None and options.farm_task is None:
-                tally.interrupted = _run_on_farm(todo, options, blend, report)
+                tally.interrupted = _run_on_farm(todo, options, blend, report, terminal)
             else:
                 frame_settings = RenderSettings.from_options(options, view_layer)
                 folders = {path.parent for job in todo for path in job.outputs.values()} | {Path(source).parent}
@@ -482,7 +482,8 @@ def run(options, *, blender_form: bool, terminal: Terminal) -> int:
                                             reuse=keep is not None and options.skip_existing,
                                             size=(width * options.supersample, height * options.supersample))
                     work = _RenderedFrameWork(stylize, timings, delete_passes=keep is None)
-                    run_jobs(rendered, work, workers=1 if options.serial else 2, threads=True, on_result=report)
+                    run_jobs(rendered, work, workers=1 if options.serial else 2, threads=True,
+                             kernel_threads=options.threads, on_result=report)
                     tally.interrupted = interrupt.requested
             elapsed = time.perf_counter() - started
         finally:
@@ -599,7 +600,7 @@ class _RenderedFrameWork:
 # A render farm on Dask
 
 
-def _run_on_farm(jobs: list[FrameJob], options, blend: str, report) -> bool:
+def _run_on_farm(jobs: list[FrameJob], options, blend: str, report, terminal: Terminal) -> bool:
     """Each job a task on the cluster at ``options.scheduler``; True if interrupted."""
     work = FarmFrameWork(
         blend=blend, args=tuple(options.script_args), cwd=str(Path.cwd()), verbose=options.verbose,
@@ -609,7 +610,8 @@ def _run_on_farm(jobs: list[FrameJob], options, blend: str, report) -> bool:
     if main_thread:  # bpy ignores SIGINT; here Ctrl-C should cancel the cluster's tasks
         signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        run_jobs(jobs, work, scheduler=options.scheduler, on_result=report)
+        run_jobs(jobs, work, scheduler=options.scheduler, retries=options.retries, kernel_threads=options.threads,
+                 worker_timeout=options.worker_timeout, on_result=report, on_message=terminal.error)
     except KeyboardInterrupt:
         return True
     finally:

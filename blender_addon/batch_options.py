@@ -5,7 +5,10 @@ Both command lines give the same options (the same :class:`argparse.Namespace`):
     blender -b scene.blend --python-exit-code 1 --python scripts/batch_render.py -- --style toon,pen
     .venv/bin/python scripts/batch_render.py scene.blend --style toon,pen
 
-The style flags (``--layers 8``, ``--param pen.layers=60``) come from
+The job flags (``--frames``, ``-o``, ``--skip-existing``, ``--threads``,
+``--scheduler``, ...) are ``toon-core stylize``'s, from
+:func:`toon_core.batch.job_flags.add_job_arguments`; the style flags
+(``--layers 8``, ``--param pen.layers=60``) come from
 :mod:`toon_core.batch.style_flags`, generated from the style dataclasses.
 :func:`parse_options` refuses what can be refused before Blender loads the
 scene (unknown styles, bad frame lists, an output pattern that cannot name every
@@ -18,6 +21,7 @@ import argparse
 from pathlib import Path
 from typing import Sequence
 
+from toon_core.batch.job_flags import add_job_arguments
 from toon_core.batch.jobs import check_output_pattern
 from toon_core.batch.style_flags import add_style_arguments, positive_int, style_params_from_args
 from toon_core.errors import ToonError
@@ -78,35 +82,23 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("blend", nargs="?", help="the .blend file (python form only; Blender loads it itself)")
-    batch = parser.add_argument_group("frames and files")
-    batch.add_argument(
-        "--frames", metavar="LIST",
-        help="frames to render, e.g. 1-24, 1-100x2,150 (default: the scene's range; a scene "
+    files, _ = add_job_arguments(
+        parser,
+        frames_help="frames to render, e.g. 1-24, 1-100x2,150 (default: the scene's range; a scene "
         "without animation: its current frame)",
-    )
-    batch.add_argument(
-        "-o", "--output", metavar="PATTERN", default=DEFAULT_OUTPUT,
-        help="output images: the last run of # in the file name becomes the frame number, "
+        output_help="output images: the last run of # in the file name becomes the frame number, "
         "{style} the style name; .png or .exr; // at the start is the blend file's folder "
         f"(default: {DEFAULT_OUTPUT})",
+        output_default=DEFAULT_OUTPUT,
+        scheduler_note="each frame is rendered and stylized on a worker started with 'dask worker "
+        "ADDRESS --nthreads 1' where this project and bpy are installed; the .blend and the output "
+        "folders on storage every worker sees at the same path",
     )
-    batch.add_argument(
+    files.add_argument(
         "--keep-passes", metavar="DIR",
         help="also keep each frame's passes as DIR/<blend name>_####.exr (restylize later "
         "without rendering; with --skip-existing, kept passes that read whole at this size "
         "are reused instead of rendering again)",
-    )
-    batch.add_argument(
-        "--skip-existing", action="store_true",
-        help="skip frames whose output images all exist (every image is written whole or "
-        "not at all, so an existing one is complete)",
-    )
-    batch.add_argument("--bit-depth", type=int, choices=(8, 16), default=8, help="PNG bit depth (default: 8)")
-    batch.add_argument(
-        "--scheduler", metavar="ADDRESS",
-        help="render the frames on a Dask cluster (tcp://HOST:8786; workers started with "
-        "'dask worker ADDRESS --nthreads 1' where this project and bpy are installed; the "
-        ".blend and the output folders on storage every worker sees at the same path)",
     )
     render = parser.add_argument_group("render")
     render.add_argument(

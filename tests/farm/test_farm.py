@@ -20,6 +20,7 @@ import pytest
 
 pytest.importorskip("distributed")
 
+from farm_work import read_line  # noqa: E402
 from toon_core.batch.farm import LocalFarm  # noqa: E402
 from toon_core.io.exr import write_passes  # noqa: E402
 from toon_core.io.image_io import read_png  # noqa: E402
@@ -90,8 +91,12 @@ def test_a_worker_killed_mid_run_loses_no_frame_and_writes_none_twice(frames, tm
     out = tmp_path / "out"
     client = subprocess.Popen(stylize(frames, out, "--scheduler", farm.address),
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    first = client.stderr.readline()
-    assert first.startswith("frame "), first + client.stderr.read()
+    try:
+        first = read_line(client.stderr, 120)
+    except AssertionError:
+        client.kill()
+        raise
+    assert first.startswith("frame "), first
     farm.workers[0].kill()  # SIGKILL: a machine lost mid-frame
     farm.workers[0].wait()
     _, rest = client.communicate(timeout=300)

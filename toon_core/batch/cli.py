@@ -26,9 +26,10 @@ from ..errors import ParameterError, ToonError
 from ..pass_roles import PASSES_ROLES
 from ..io.exr import DEFAULT_MAX_PIXELS
 from ..styles.params import PRESETS, parameter_specs
+from .job_flags import add_job_arguments
 from .jobs import FAILED, INTERRUPTED, OK, USAGE, FrameResult, Tally, plan_jobs, skip_existing
 from .progress import Progress
-from .runner import cpu_count, run_jobs, worker_count
+from .runner import cpu_count, run_jobs, threads_per_process, worker_count
 from .style_flags import add_style_arguments, all_parameter_specs, positive_int, style_params_from_args  # noqa: F401  (re-exported)
 from .work import StylizeWork
 
@@ -59,6 +60,11 @@ def cmd_stylize(args: argparse.Namespace) -> int:
     workers = worker_count(args.jobs, len(jobs))
     if client is None and workers < min(args.jobs, len(jobs)):
         print(f"--jobs {args.jobs}: using {workers} worker process(es) ({cpu_count()} CPUs)", file=sys.stderr)
+    threads = args.threads
+    if client is None and threads is not None and threads > threads_per_process(None, workers):
+        threads = threads_per_process(None, workers)
+        print(f"--threads {args.threads}: using {threads} thread(s) in each of {workers} process(es) "
+              f"({cpu_count()} CPUs)", file=sys.stderr)
     work = StylizeWork(styles, layer=args.layer, pass_map=pass_map, normal_space=args.normal_space,
                        bit_depth=args.bit_depth, max_pixels=args.max_pixels)
     progress = Progress(len(jobs))
@@ -70,7 +76,8 @@ def cmd_stylize(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     try:
         with _sigterm_as_interrupt():
-            run_jobs(jobs, work, workers=workers, scheduler=client, retries=args.retries, on_result=on_result)
+            run_jobs(jobs, work, workers=workers, scheduler=client, retries=args.retries, kernel_threads=threads,
+                     worker_timeout=args.worker_timeout, on_result=on_result, on_message=progress.write)
     except KeyboardInterrupt:
         tally.interrupted = True
     finally:
@@ -205,18 +212,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "and {style}; a folder writes <input name>_<style>.png into it (created if missing).",
     )
     stylize.add_argument("inputs", nargs="+", metavar="INPUT", help="EXR files, or a frame pattern like shot_####.exr with --frames")
-    stylize.add_argument("-o", "--output", required=True, help="output file pattern (.png or .exr) or folder")
-    stylize.add_argument("--frames", help="frames for a pattern input, e.g. 1-100, 1-100x2, 1,5,9")
-    stylize.add_argument("--jobs", type=positive_int, default=1, metavar="N",
-                         help="frames processed in parallel by worker processes (default 1; capped at the "
-                              "CPU count and the number of frames)")
-    stylize.add_argument("--scheduler", metavar="ADDRESS",
-                         help="send the frames as tasks to a Dask cluster, e.g. tcp://HOST:8786 "
-                              "(needs the farm extra; paths must be the same on every machine)")
-    stylize.add_argument("--retries", type=int, default=2, metavar="N",
-                         help="with --scheduler: times a failed task is run again (default 2)")
-    stylize.add_argument("--skip-existing", action="store_true", help="skip frames whose outputs all exist")
-    stylize.add_argument("--bit-depth", type=int, choices=(8, 16), default=8, help="PNG bits per channel")
+    add_job_arguments(stylize, jobs=True,
+                      frames_help="frames for a pattern input, e.g. 1-100, 1-100x2, 1,5,9",
+                      output_help="output file pattern (.png or .exr) or folder")
     add_read_options(stylize)
     add_style_arguments(stylize)
     stylize.set_defaults(run=cmd_stylize)

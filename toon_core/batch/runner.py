@@ -34,19 +34,13 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Callable, Iterable, Iterator
 
+from .farm import WORKER_TIMEOUT, run_on_cluster
 from .jobs import FrameJob, FrameResult
+from .tasks import Work, call_work, cpu_count, error_message, threads_per_process, use_kernel_threads
 
-Work = Callable[[FrameJob], FrameResult]
+__all__ = ["call_work", "cpu_count", "error_message", "run_jobs", "threads_per_process", "worker_count"]
+
 OnResult = Callable[[FrameResult], None]
-
-
-def cpu_count() -> int:
-    """CPUs this process may use (affinity-aware)."""
-    if hasattr(os, "process_cpu_count"):
-        return os.process_cpu_count() or 1
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0)) or 1
-    return os.cpu_count() or 1
 
 
 def worker_count(requested: int, jobs: int | None = None) -> int:
@@ -65,7 +59,10 @@ def run_jobs(
     scheduler=None,
     retries: int = 2,
     threads: bool = False,
+    kernel_threads: int | None = None,
+    worker_timeout: float = WORKER_TIMEOUT,
     on_result: OnResult | None = None,
+    on_message: Callable[[str], None] | None = None,
 ) -> list[FrameResult]:
     """Run ``work(job)`` for every job; returns the results in the order they finished.
 
@@ -82,11 +79,17 @@ def run_jobs(
     threads : with workers > 1, use threads of this process instead of processes
         (for ``work`` that releases the GIL, or that cannot leave the process,
         e.g. inside Blender); a thread cannot be killed, so a hung frame hangs.
+    kernel_threads : threads of the compiled kernels in each process
+        (:func:`toon_core.set_threads`, called in every thread that runs ``work``);
+        None: the CPUs divided among the processes (:func:`threads_per_process`),
+        and a request above that share is capped to it.  On a cluster, None means
+        each worker's CPUs divided by its ``--nthreads``.
     scheduler : a Dask scheduler address (``tcp://host:8786``) or a
         ``distributed.Client``: every job becomes a task on the cluster
-        (:func:`toon_core.batch.farm.run_on_cluster`, with ``retries``);
-        ``workers`` and ``threads`` are then ignored.
+        (:func:`toon_core.batch.farm.run_on_cluster`, with ``retries`` and
+        ``worker_timeout``); ``workers`` and ``threads`` are then ignored.
     on_result : called in this process, in this thread, once per job as it finishes.
+    on_message : where a cluster run says what it is waiting for (default: stderr).
 
     Raises KeyboardInterrupt after stopping every worker when interrupted (the
     results so far went to ``on_result``); ParameterError for an unusable
@@ -108,18 +111,20 @@ def run_jobs(
             yield item
 
     sized = len(jobs) if hasattr(jobs, "__len__") else None
+    alone = None if kernel_threads is None else threads_per_process(kernel_threads, 1)  # None: Numba's default, every CPU
     try:
         if scheduler is not None:
-            from .farm import run_on_cluster
-
-            run_on_cluster(noted(jobs), work, scheduler=scheduler, retries=retries, on_result=emit)
+            run_on_cluster(noted(jobs), work, scheduler=scheduler, retries=retries, on_result=emit,
+                           worker_timeout=worker_timeout, kernel_threads=kernel_threads, on_message=on_message)
         elif workers <= 1 or sized == 1:
+            use_kernel_threads(alone)
             for item in noted(jobs):
                 emit(item if isinstance(item, FrameResult) else call_work(work, item))
-        elif threads:
-            _run_threads(noted(jobs), work, worker_count(workers, sized), emit)
+        elif threads:  # one process: its kernels run one at a time (backends._KERNEL_LOCK), each on every thread
+            _run_threads(noted(jobs), work, worker_count(workers, sized), emit, alone)
         else:
-            _ProcessPool(work, worker_count(workers, sized)).run(noted(jobs), emit)
+            count = worker_count(workers, sized)
+            _ProcessPool(work, count, threads_per_process(kernel_threads, count)).run(noted(jobs), emit)
     finally:
         from ..io.atomic import remove_stale_partials
 
@@ -127,42 +132,13 @@ def run_jobs(
     return results
 
 
-def call_work(work: Work, job: FrameJob) -> FrameResult:
-    """``work(job)``, with any Exception turned into a failed FrameResult (one line)."""
-    started = time.perf_counter()
-    try:
-        result = work(job)
-    except Exception as error:  # noqa: BLE001 - one frame's failure must not stop the others
-        return FrameResult(job, error=error_message(error, job.source), seconds=time.perf_counter() - started)
-    if not isinstance(result, FrameResult):
-        return FrameResult(job, seconds=time.perf_counter() - started)
-    return result
-
-
-def error_message(error: BaseException, source: str | os.PathLike | None = None) -> str:
-    """One line naming the file and the cause.  Our own errors (ToonError) and OS errors
-    keep their text; anything else is prefixed with its type (it is a bug or a damaged file)."""
-    from ..errors import ToonError
-
-    text = " ".join((str(error).strip() or type(error).__name__).split())
-    if isinstance(error, MemoryError):
-        text = f"out of memory ({text})" if text != "MemoryError" else "out of memory"
-    elif isinstance(error, OSError) and error.strerror:
-        where = error.filename if error.filename is not None else ""
-        text = f"{where}: {error.strerror}" if where else error.strerror
-    elif not isinstance(error, ToonError):
-        text = f"{type(error).__name__}: {text}"
-    if source is not None and str(source) not in text:
-        text = f"{source}: {text}"
-    return text
-
-
 # ----------------------------------------------------------------------------
 # Threads
 
 
-def _run_threads(items: Iterator, work: Work, count: int, emit: OnResult) -> None:
-    with ThreadPoolExecutor(max_workers=count, thread_name_prefix="toon-frame") as pool:
+def _run_threads(items: Iterator, work: Work, count: int, emit: OnResult, kernel_threads: int | None = None) -> None:
+    with ThreadPoolExecutor(max_workers=count, thread_name_prefix="toon-frame", initializer=use_kernel_threads,
+                            initargs=(kernel_threads,)) as pool:
         running = set()
         try:
             for item in items:
@@ -200,9 +176,10 @@ class _ProcessPool:
     its own frame (BrokenProcessPool would fail every pending frame).
     """
 
-    def __init__(self, work: Work, count: int) -> None:
+    def __init__(self, work: Work, count: int, kernel_threads: int | None = None) -> None:
         self.work = work
         self.count = count
+        self.kernel_threads = kernel_threads
         self.context = multiprocessing.get_context("spawn")  # no fork of a threaded parent
         self.idle: list[_Worker] = []
         self.busy: dict[_Worker, FrameJob] = {}
@@ -255,7 +232,7 @@ class _ProcessPool:
         blocked = {signal.SIGINT, signal.SIGTERM}
         previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
         try:
-            return _Worker(self.context, self.work)
+            return _Worker(self.context, self.work, self.kernel_threads)
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
@@ -283,11 +260,12 @@ def _prepend(item, items: Iterator) -> Iterator:
 
 
 class _Worker:
-    def __init__(self, context, work: Work) -> None:
+    def __init__(self, context, work: Work, kernel_threads: int | None = None) -> None:
         ours, theirs = context.Pipe(duplex=True)
         self.connection = ours
         self.process = context.Process(
-            target=_worker_main, args=(theirs, work, os.getpid()), daemon=True, name="toon-core worker"
+            target=_worker_main, args=(theirs, work, os.getpid(), kernel_threads), daemon=True,
+            name="toon-core worker",
         )
         self.process.start()
         theirs.close()
@@ -321,13 +299,14 @@ class _Worker:
             self.connection.close()
 
 
-def _worker_main(connection, work: Work, parent: int) -> None:
+def _worker_main(connection, work: Work, parent: int, kernel_threads: int | None = None) -> None:
     """A pool worker: jobs in, results out, until None or the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     signal.signal(signal.SIGTERM, _raise_exit)
     sys.unraisablehook = _quiet_unraisable
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     _end_with_parent(parent)
+    use_kernel_threads(kernel_threads)
     while True:
         try:
             job = connection.recv()
