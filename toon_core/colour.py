@@ -16,6 +16,7 @@ _CHUNK_PIXELS = 32768
 """Pixels per chunk of rows in :func:`luminance` (its temporary stays in L1/L2)."""
 
 
+@compiled_as("colour.luminance")
 def luminance(rgb: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """(..., 3) linear RGB -> (...) relative luminance (BT.709 weights), into ``out`` if given
     (float32, of shape ``rgb.shape[:-1]``)."""

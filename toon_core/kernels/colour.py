@@ -19,7 +19,9 @@ def srgb_encode_value(linear):
         return np.float32(1)
     if linear <= LINEAR_END:
         return np.float32(12.92) * linear
-    return np.float32(1.055 * linear ** (1 / 2.4) - 0.055)
+    # the root in float32 (powf: half the time of a float64 pow), the rest in float64: within 1.2e-7 of
+    # the NumPy encoding and 7e-8 of the formula in float64 over every float32 in (0.0031308, 1)
+    return np.float32(1.055 * np.float64(linear ** np.float32(1 / 2.4)) - 0.055)
 
 
 @device
@@ -48,4 +50,32 @@ def srgb_encode(linear: np.ndarray, *, out: np.ndarray | None = None) -> np.ndar
     if out is None:
         return result
     out[...] = result
+    return out
+
+
+@pixel_kernel
+def luminance_rows(rgb, out):
+    """(H, W, 3) float32 linear colour -> ``out`` (H, W) relative luminance (any strides)."""
+    for row in numba.prange(rgb.shape[0]):
+        for col in range(rgb.shape[1]):
+            out[row, col] = luminance_value(rgb[row, col, 0], rgb[row, col, 1], rgb[row, col, 2])
+
+
+def luminance(rgb: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+    """As :func:`toon_core.colour.luminance`: (..., 3) linear RGB -> (...) luminance, into ``out`` if given."""
+    from .toon import grid
+
+    rgb = np.asarray(rgb, dtype=np.float32)
+    if rgb.ndim < 2 or (out is not None and out.ndim == 0):  # one colour
+        from ..colour import luminance as reference
+
+        return reference.reference(rgb, out=out)
+    if out is None:
+        out = np.empty(rgb.shape[:-1], np.float32)
+    target = grid(out)
+    direct = out.dtype == np.float32 and np.may_share_memory(target, out)
+    result = target if direct else np.empty(target.shape, np.float32)
+    luminance_rows(np.ascontiguousarray(grid(rgb, 1)), result)
+    if not direct:
+        out[...] = result.reshape(out.shape)
     return out

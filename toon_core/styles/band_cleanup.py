@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backends import compiled_as
 
+
+@compiled_as("band_cleanup.majority_bands")
 def majority_bands(bands: np.ndarray, drawable: np.ndarray, *, passes: int = 2) -> np.ndarray:
     """Bands after ``passes`` rounds of the two-band majority vote (a new array).
 

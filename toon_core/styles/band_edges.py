@@ -20,7 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backends import compiled_as
 
+
+@compiled_as("band_edges.soft_band_levels")
 def soft_band_levels(
     level: np.ndarray,
     bands: np.ndarray,

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backends import compiled_as
+
 WHITE = np.float32(1.0)
 RED = np.array([1, 0, 0], np.float32)
 GREEN = np.array([0, 1, 0], np.float32)
@@ -25,6 +27,7 @@ def _is_mask(*coverages: np.ndarray) -> bool:
     return all(c.dtype == bool for c in coverages)
 
 
+@compiled_as("compose.lines_over_colour")
 def lines_over_colour(
     rgb: np.ndarray,
     *,
@@ -95,6 +98,7 @@ def _extend_colour(rgb: np.ndarray, fill: np.ndarray) -> None:
             todo &= ~ok
 
 
+@compiled_as("compose.toon_alpha")
 def toon_alpha(out: np.ndarray, *, fill: np.ndarray, outer: np.ndarray, inner: np.ndarray,
                transparent: bool) -> None:
     """Set the canvas's alpha: 1 everywhere, or (transparent) the foreground and its lines.
@@ -129,6 +133,7 @@ def toon_alpha(out: np.ndarray, *, fill: np.ndarray, outer: np.ndarray, inner: n
         np.clip(channel, 0, 1, out=channel)
 
 
+@compiled_as("compose.ink_on_paper")
 def ink_on_paper(out: np.ndarray, ink: np.ndarray, *, transparent: bool) -> None:
     """Black ink of coverage ``ink`` (h, w) on white paper, or on transparency."""
     if transparent:

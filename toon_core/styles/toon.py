@@ -14,6 +14,7 @@ import numpy as np
 from .band_cleanup import majority_bands
 from .band_edges import soft_band_levels
 from .smoothing import identity_of
+from ..backends import compiled_as
 from ..colour import encode_in_place, luminance, planar, srgb_decode, srgb_encode
 
 
@@ -33,6 +34,7 @@ def band_levels(layers: int) -> np.ndarray:
     return srgb_decode((np.arange(layers, dtype=np.float32) + 1) / np.float32(layers))
 
 
+@compiled_as("toon.band_index_of_luminance")
 def band_index_of_luminance(luminance_linear: np.ndarray, layers: int) -> np.ndarray:
     """The same bands as ``band_index(srgb_encode(luminance_linear))``, without encoding (any int dtype).
 
@@ -54,6 +56,7 @@ def band_level(intensity: np.ndarray, layers: int) -> np.ndarray:
     return (band_index(intensity, layers) + 1).astype(np.float32) / np.float32(layers)
 
 
+@compiled_as("toon.band_colour")
 def band_colour(
     base: np.ndarray,
     bands: np.ndarray,
