@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backends import compiled_as
 
+
+@compiled_as("hysteresis.connected_to_seeds")
 def connected_to_seeds(seeds: np.ndarray, allowed: np.ndarray) -> np.ndarray:
     """(H, W) bool: the ``allowed`` pixels 8-connected, through ``allowed`` pixels, to a seed.
 

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from ..backends import compiled_as
 from . import neighbours as nb
 from .hysteresis import connected_to_seeds
 
@@ -30,6 +31,7 @@ def outer_lines(
         depth, foreground, threshold=threshold, mode=mode, identities=identities))
 
 
+@compiled_as("outlines.outer_line_pairs")
 def outer_line_pairs(
     depth: np.ndarray,
     foreground: np.ndarray,
@@ -280,6 +282,7 @@ def inner_lines(
         normal, foreground, depth=depth, threshold=threshold, continue_threshold=continue_threshold))
 
 
+@compiled_as("outlines.inner_line_pairs")
 def inner_line_pairs(
     normal: np.ndarray,
     foreground: np.ndarray,
