@@ -1,18 +1,23 @@
 """Compiled edge-aware light smoothing (reference: :mod:`toon_core.styles.smoothing`).
 
-Two kinds of kernel, as the reference's two steps:
+The reference's two steps, as kernels over the foreground's bounding box:
 
-- a *link* pass: per pixel, whether it lies on the same smooth surface as its neighbour to
-  the right (or below): both foreground, same object, normals turning by less than a crease,
-  no discontinuity in inverse depth (the step is compared with the steps on either side), and
-  optionally no sharp shadow edge;
-- *box* passes: per pixel, the mean of the light over the pixels it reaches through unbroken
-  links within a half width, at a stride.  A box of 2r + 1 is made, as in the reference, of
-  3-tap boxes at strides 1, 3, 9, ... (:func:`~toon_core.styles.smoothing.box_stages`), each
-  stage averaging the previous stage's result, rows first, then columns.
+- *links*: per pixel, whether it lies on the same smooth surface as its neighbour to the
+  right (:func:`_row_link_kernel`) or below (:func:`_column_link_kernel`): both foreground,
+  same object, normals turning by less than a crease, no discontinuity in inverse depth (the
+  step compared with the steps on either side), and optionally no sharp shadow edge
+  (:func:`_shadow_kernel`);
+- *boxes*: per pixel, the mean of the light over the pixels it reaches through unbroken links
+  within a half width, at a stride.  A box of 2r + 1 is made, as in the reference, of 3-tap
+  boxes at strides 1, 3, 9, ... (:func:`~toon_core.styles.smoothing.box_stages`), each stage
+  averaging the previous one's result: all the stages along a row in one kernel
+  (:func:`_row_pass_kernel`, a row's light stays in two row buffers), then one kernel per
+  stage down the columns (:func:`_column_stage_kernel`).
 
-Sums are taken in the reference's order (centre, then right and left at offset 1, at 2, ...),
-so the results agree exactly.  Nothing reads across an image border or a row's end.
+Sums are taken in the reference's order (the pixel, then +1 and -1 strides, +2, ...) and
+divided as it divides, so the results are equal, bit for bit.  Nothing reads across an image
+border or a row's end.  Inner loops run over the pixels of a row with simple indices (row
+views from column 0), so that they vectorise.
 """
 
 from __future__ import annotations
@@ -182,12 +187,12 @@ def _linked_mean(source, ahead, behind, stride, half, count, total):
 
 @pixel_kernel
 def _row_pass_kernel(light, foreground, linked, strides, halves, out):
-    """out[c, row]: the cleaned light[c, row] averaged along its row through the box stages
+    """out[c, row]: the cleaned light[row, :, c] averaged along its row through the box stages
     (strides[i], halves[i]) in turn, each over the pixels reached through unbroken links.
 
-    light, out (C, H, W) float32; foreground (H, W) bool; linked (H, W) bool: (row, col) links
+    light (H, W, C) float32, any strides (planar or interleaved); out (C, H, W) float32; foreground (H, W) bool; linked (H, W) bool: (row, col) links
     to (row, col + 1) (False in the last column); strides, halves (S,) int64 (box_stages)."""
-    channels, height, width = light.shape
+    height, width, channels = light.shape
     most = 0  # the links the widest stage needs
     for stage in range(strides.size):
         most = max(most, strides[stage] * halves[stage])
@@ -208,7 +213,7 @@ def _row_pass_kernel(light, foreground, linked, strides, halves, out):
         line = np.empty((2, width), np.float32)  # each stage reads one and writes the other
         for c in range(channels):
             for col in range(width):
-                line[0, col] = _clean(light[c, row, col], foreground[row, col])
+                line[0, col] = _clean(light[row, col, c], foreground[row, col])
             for stage in range(strides.size):
                 _linked_mean(line[stage % 2], ahead, behind, strides[stage], halves[stage], counts[stage],
                              line[(stage + 1) % 2])
@@ -262,10 +267,10 @@ def _column_stage_kernel(values, linked, stride, half, out):
 
 @pixel_kernel
 def _guide_kernel(light, foreground, column_sum, out):
-    """out (H, W): the luminance of the cleaned light (C, H, W) (the light itself for one
+    """out (H, W): the luminance of the cleaned light (H, W, C) (the light itself for one
     channel); with ``column_sum`` the sum of it over the pixel, the one above and the one below,
     in that order (the reference's guide for the rows)."""
-    channels, height, width = light.shape
+    height, width, channels = light.shape
     for row in numba.prange(height):
         for col in range(width):
             out[row, col] = _luminance_at(light, foreground, row, col, channels)
@@ -279,11 +284,11 @@ def _guide_kernel(light, foreground, column_sum, out):
 @device
 def _luminance_at(light, foreground, row, col, channels):
     """The luminance of the cleaned light at one pixel."""
-    red = _clean(light[0, row, col], foreground[row, col])
+    red = _clean(light[row, col, 0], foreground[row, col])
     if channels == 1:
         return red
-    return luminance_value(red, _clean(light[1, row, col], foreground[row, col]),
-                           _clean(light[2, row, col], foreground[row, col]))
+    return luminance_value(red, _clean(light[row, col, 1], foreground[row, col]),
+                           _clean(light[row, col, 2], foreground[row, col]))
 
 
 def smooth_light(light, radius, *, foreground, depth, normal, identity=None, shadow_ratio=None,
@@ -293,17 +298,50 @@ def smooth_light(light, radius, *, foreground, depth, normal, identity=None, sha
 
     ``block_rows`` changes nothing here (the reference's cache blocking); ``candidates`` is not
     filled (left not done, so the lines search their candidates themselves).  The guides and
-    the light are read as float32."""
+    the light are read as float32, in whatever layout they come (planar or interleaved: the
+    kernels index any strides, no copies)."""
     if radius <= 0:
         return light
-    planes = light[None] if light.ndim == 2 else np.moveaxis(light, -1, 0)  # (C, H, W): a view when planar
-    planes = np.ascontiguousarray(planes, dtype=np.float32)
-    channels, height, width = planes.shape
-    foreground = np.ascontiguousarray(foreground, dtype=bool)
-    depth = np.ascontiguousarray(depth, dtype=np.float32)
-    normal = np.ascontiguousarray(normal, dtype=np.float32)
-    # without labels every pixel is one object
-    identity = np.zeros((height, width), np.uint8) if identity is None else np.ascontiguousarray(identity)
+    pixels = np.asarray(light, dtype=np.float32)
+    pixels = pixels[..., None] if pixels.ndim == 2 else pixels  # (H, W, C)
+    height, width, channels = pixels.shape
+    foreground = np.asarray(foreground, dtype=bool)
+    out = np.zeros((channels, height, width), np.float32)  # background: 0
+    window = _foreground_window(foreground)
+    if window is not None:
+        rows, cols = window
+        _smooth_window(pixels[rows, cols], radius, foreground[rows, cols],
+                       np.asarray(depth, dtype=np.float32)[rows, cols], np.asarray(normal, dtype=np.float32)[rows, cols],
+                       None if identity is None else np.asarray(identity)[rows, cols], shadow_ratio,
+                       out[:, rows, cols])
+    if light.ndim == 2:
+        return out[0]
+    return np.moveaxis(out, 0, -1)  # (H, W, C), stored channel by channel as the reference's
+
+
+MARGIN = 2
+"""Background pixels kept around the foreground's bounding box: a link's depth test reads the
+steps before and after it, so the links of the box's foreground read nothing outside it."""
+
+
+def _foreground_window(foreground):
+    """(rows, columns) slices of the foreground's bounding box and MARGIN pixels around it (within
+    the image), or None without foreground: outside it the light is 0 and nothing links."""
+    rows = np.flatnonzero(np.any(foreground, axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(np.any(foreground[rows[0]:rows[-1] + 1], axis=0))
+    height, width = foreground.shape
+    return (slice(max(rows[0] - MARGIN, 0), min(rows[-1] + 1 + MARGIN, height)),
+            slice(max(cols[0] - MARGIN, 0), min(cols[-1] + 1 + MARGIN, width)))
+
+
+def _smooth_window(pixels, radius, foreground, depth, normal, identity, shadow_ratio, out):
+    """The smoothing of a window of the passes (pixels (h, w, C), guides (h, w)) into ``out``
+    (C, h, w), a view of the result."""
+    channels, height, width = out.shape
+    if identity is None:  # without labels every pixel is one object
+        identity = np.zeros((height, width), np.uint8)
     guide = None if shadow_ratio is None else np.empty((height, width), np.float32)
     stages = box_stages(radius)
     strides = np.array([stride for stride, _ in stages], np.int64)
@@ -314,19 +352,18 @@ def smooth_light(light, radius, *, foreground, depth, normal, identity=None, sha
     linked = np.empty((height, width), bool)
     _row_link_kernel(foreground, inverse, normal, identity, linked)
     if guide is not None:  # the rows' guide: the light summed over 3 pixels down each column
-        _guide_kernel(planes, foreground, True, guide)
+        _guide_kernel(pixels, foreground, True, guide)
         _shadow_kernel(guide, np.float32(shadow_ratio), 0, 1, linked)
-    current = np.empty(planes.shape, np.float32)
-    _row_pass_kernel(planes, foreground, linked, strides, halves, current)
+    along_rows = np.empty((channels, height, width), np.float32)
+    _row_pass_kernel(pixels, foreground, linked, strides, halves, along_rows)
 
     _column_link_kernel(foreground, inverse, normal, identity, linked)
     if guide is not None:  # the columns' guide: the light the rows smoothed
-        _guide_kernel(current, foreground, False, guide)
+        _guide_kernel(np.moveaxis(along_rows, 0, -1), foreground, False, guide)
         _shadow_kernel(guide, np.float32(shadow_ratio), 1, 0, linked)
-    spare = np.empty(planes.shape, np.float32)
-    for stride, half in stages:
-        _column_stage_kernel(current, linked, stride, half, spare)
-        current, spare = spare, current
-    if light.ndim == 2:
-        return current[0]
-    return np.moveaxis(current, 0, -1)  # (H, W, C), stored channel by channel as the reference's
+    buffers = [along_rows, np.empty((channels, height, width), np.float32) if len(stages) > 1 else None]
+    source = 0
+    for number, (stride, half) in enumerate(stages):  # each stage into the other buffer, the last into out
+        target = out if number == len(stages) - 1 else buffers[1 - source]
+        _column_stage_kernel(buffers[source], linked, stride, half, target)
+        source = 1 - source
