@@ -111,6 +111,10 @@ def test_one_bad_input_fails_the_run_but_not_the_others(frames, tmp_path):
     (["--layers", "0", "--style", "pen"], "layers must be in [1, 1000], got 0"),
     (["--white-threshold", "0.5", "--style", "toon"], "not to toon"),
     (["--param", "pen.layers=3", "--style", "toon"], "style 'pen' is not among --style toon"),
+    (["--retries", "-5"], "argument --retries: expected 0 or more, got -5"),
+    (["--threads", "0"], "argument --threads: expected a number of at least 1, got 0"),
+    (["--worker-timeout", "0"], "argument --worker-timeout: expected a number of seconds above 0"),
+    (["--scheduler", ""], "argument --scheduler: '': give the scheduler's address"),
 ])
 def test_usage_errors_exit_2_with_a_clear_message(frames, tmp_path, args, message):
     result = run("stylize", frames / "shot_0001.exr", "-o", tmp_path / "x_{style}.png", *args)
@@ -203,3 +207,17 @@ def test_a_colourless_sequence_warns_once_for_the_run_and_still_writes(tmp_path)
     assert "Emission" in warnings[0] and "Traceback" not in result.stderr
     assert "ToonWarning" not in result.stderr  # our line, not Python's warning format
     assert (tmp_path / "out_0001_toon.png").exists() and (tmp_path / "out_0002_toon.png").exists()
+
+
+def test_threads_above_the_cpus_share_are_capped_and_said(frames, tmp_path):
+    from toon_core.batch.runner import cpu_count, threads_per_process, worker_count
+
+    workers = worker_count(2, 3)
+    result = run("stylize", frames / "shot_####.exr", "--frames", "1-3", "-o", tmp_path / "o_####.png",
+                 "--jobs", "2", "--threads", "64")
+    assert result.returncode == 0, result.stderr
+    share = threads_per_process(None, workers)
+    assert share == max(1, cpu_count() // workers)
+    assert (f"--threads 64: using {share} thread(s) in each of {workers} process(es) ({cpu_count()} CPUs)"
+            in result.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o_0001.png", "o_0002.png", "o_0003.png"]

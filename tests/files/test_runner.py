@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from toon_core.batch.jobs import FrameJob, FrameResult, frame_jobs
-from toon_core.batch.runner import run_jobs
+from toon_core.batch.runner import cpu_count, run_jobs, threads_per_process
 from toon_core.batch.work import StylizeWork
 from toon_core.io.exr import write_passes
 from toon_core.io.image_io import read_png
@@ -66,3 +66,38 @@ def test_serial_runs_in_order_and_any_exception_is_one_line(tmp_path):
     assert [r.job.frame for r in results] == [1, 2, 3]
     assert results[1].error == f"{tmp_path / 'in_2.exr'}: ZeroDivisionError: division by zero second line"
     assert results[0].ok and results[2].ok
+
+
+def test_the_cpus_are_divided_among_the_processes():
+    assert [threads_per_process(None, n, cpus=8) for n in (1, 2, 3, 8, 16)] == [8, 4, 2, 1, 1]
+    assert threads_per_process(16, 2, cpus=8) == 4  # capped: 2 x 4 = 8
+    assert threads_per_process(1, 2, cpus=8) == 1
+    assert threads_per_process(3, 1, cpus=8) == 3
+
+
+def kernel_threads_of(job):  # module level: spawned pool workers import it by name
+    """Work that reports the compiled kernels' threads of the thread (and process) running it."""
+    from toon_core.backends import threads
+
+    return FrameResult(job, warnings=(str(threads()),))
+
+
+@pytest.mark.parametrize("how", ["serial", "threads", "processes"])
+def test_each_process_and_thread_gets_its_share_of_kernel_threads(tmp_path, monkeypatch, how):
+    pytest.importorskip("numba")
+    monkeypatch.setenv("TOON_CORE_BACKEND", "numba")
+    monkeypatch.setenv("NUMBA_NUM_THREADS", str(cpu_count()))
+    jobs = [FrameJob(f, tmp_path / f"in_{f}.exr", {"toon": tmp_path / f"o_{f}.png"}) for f in (1, 2, 3, 4)]
+    workers = {"serial": 1, "threads": 2, "processes": 2}[how]
+
+    def seen(**options) -> set[int]:
+        results = run_jobs(jobs, kernel_threads_of, workers=workers, threads=how == "threads", **options)
+        return {int(r.warnings[0]) for r in results}
+
+    assert seen(kernel_threads=1) == {1}
+    if how == "processes":  # two processes share the CPUs
+        count = min(2, cpu_count())
+        assert seen() == {threads_per_process(None, count)}
+        assert seen(kernel_threads=64) == {threads_per_process(None, count)}
+    else:  # one process: its kernels take turns (backends._KERNEL_LOCK), each on every CPU
+        assert seen(kernel_threads=64) == {cpu_count()}
