@@ -222,7 +222,7 @@ def run_on_cluster(
     address = client.scheduler.address
     watch = _WorkerWatch(client, address, worker_timeout, say)
     results: list[FrameResult] = []
-    futures: dict = {}  # future -> (job, its number, attempt)
+    futures: dict = {}  # future -> (job, its number, attempt, its outputs' signatures when submitted)
     finished: queue.Queue = queue.Queue()  # futures as they finish (Dask calls back from its own thread)
     token = uuid.uuid4().hex[:8]
     stopping = threading.Event()  # interrupted: no frame is submitted again
