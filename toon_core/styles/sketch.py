@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ..backends import compiled_as
 from ..colour import srgb_decode
 from . import neighbours as nb
 
@@ -18,6 +19,7 @@ def colour_change_ink(rgb: np.ndarray, *, threshold: float = 0.15) -> np.ndarray
     return nb.mark_pairs(rgb.shape[:2], colour_change_pairs(rgb, threshold=threshold))
 
 
+@compiled_as("sketch.colour_change_pairs")
 def colour_change_pairs(rgb: np.ndarray, *, threshold: float = 0.15) -> dict:
     """The pairs of 4-neighbours whose RGB distance exceeds ``threshold``, marked on the darker pixel.
 
@@ -94,10 +96,20 @@ def traced_changes(work, plain, *, threshold: float) -> dict | None:
     height, width = work.passes.shape
     if height < 2 or width < 2:
         return None
-    bands = np.ascontiguousarray(toon.toon_bands(shading, layers=plain.layers, band_source="light",
-                                                 cleanup=plain.band_cleanup)).reshape(-1)
-    drawn = np.ascontiguousarray(work.passes.foreground).reshape(-1)
-    surface = shading.surface
+    bands = toon.toon_bands(shading, layers=plain.layers, band_source="light", cleanup=plain.band_cleanup)
+    return traced_pairs(bands, work.passes.foreground, shading.surface, layers=plain.layers, threshold=threshold)
+
+
+@compiled_as("sketch.traced_pairs")
+def traced_pairs(bands: np.ndarray, drawn: np.ndarray, surface: np.ndarray, *, layers: int,
+                 threshold: float) -> dict | None:
+    """:func:`traced_changes` from the plain toon's (H, W) int ``bands`` (in [0, layers - 1]), the
+    (H, W) bool foreground ``drawn`` and the (H, W, 3) linear ``surface`` colour (H, W >= 2): the
+    pairs whose colours differ by more than ``threshold``, or None (more than
+    :data:`CANDIDATE_SHARE` of the pairs are candidates)."""
+    height, width = drawn.shape
+    bands = np.ascontiguousarray(bands).reshape(-1)
+    drawn = np.ascontiguousarray(drawn).reshape(-1)
     planes = [np.ascontiguousarray(surface[..., c]).reshape(-1) for c in range(3)]
     limit = np.float32(threshold) ** 2
     # surfaces within [0, 1] are drawn at their band's level unclipped (else compare them exactly)
@@ -124,7 +136,7 @@ def traced_changes(work, plain, *, threshold: float) -> dict | None:
     pairs = {}
     for axis, index in found.items():
         step = width if axis == 0 else 1
-        first, second = (_colours_at(pixels, planes, bands, drawn, plain.layers) for pixels in (index, index + step))
+        first, second = (_colours_at(pixels, planes, bands, drawn, layers) for pixels in (index, index + step))
         distance = sum((b - a) ** 2 for a, b in zip(first, second))
         change = distance > limit
         first_darker = (first[0] + first[1] + first[2]) <= (second[0] + second[1] + second[2])
