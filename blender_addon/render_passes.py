@@ -81,6 +81,14 @@ and 2 ranks are one EXR layer per kind (Blender's default 6 are three)."""
 
 MAX_SUPERSAMPLE = 4
 
+PASSES_CODEC = "NONE"
+"""The EXR codec of the passes files (kept ones too): uncompressed.  Measured on
+a 1920x1080 frame of turntable.blend (29 channels): reading it back with
+``toon_core.read_passes`` took 199 ms of CPU uncompressed, 630 ms with RLE,
+763 ms with ZIPS and 856 ms with ZIP (least of 5, a loaded 2-core machine);
+saving it from Blender 0.15 s of CPU against 2.2 s with ZIP.  The price is
+disk: about 120 bytes a pixel (240 MB a 1080p frame, ZIP's 39 MB)."""
+
 DENOISE_SCENE = ".toon_denoise"
 """Name of the temporary scene :func:`denoise_light_passes` renders (compositor only)."""
 
@@ -99,7 +107,7 @@ def _supported_engines() -> frozenset[str]:
 
 
 def _set_multilayer_exr(image_settings) -> None:
-    """Switch output settings to 32-bit float, lossless, RGBA multilayer OpenEXR.
+    """Switch output settings to 32-bit float, uncompressed (:data:`PASSES_CODEC`), RGBA multilayer OpenEXR.
 
     5.x chooses the kind of file first (``media_type``; setting the format first
     raises), 4.x has only ``file_format``.
@@ -108,7 +116,7 @@ def _set_multilayer_exr(image_settings) -> None:
         image_settings.media_type = "MULTI_LAYER_IMAGE"
     image_settings.file_format = "OPEN_EXR_MULTILAYER"
     image_settings.color_depth = "32"
-    image_settings.exr_codec = "ZIP"
+    image_settings.exr_codec = PASSES_CODEC
     image_settings.color_mode = "RGBA"
     # Pixels in the scene's linear space, never an override colour space.
     image_settings.color_management = "FOLLOW_SCENE"
@@ -407,11 +415,14 @@ def render_frame_passes(
     view_layer : view layer (or its name) to render, default the active one.
     denoise : turn the render's denoiser on (it denoises Combined only; off
         by default: the styles do not use Combined's colour).
-    denoise_light : denoise the Diffuse Direct and Indirect passes with
-        OpenImageDenoise (the compositor's Denoise node, guided by the Diffuse
-        Color and Normal passes) before they are written; see
-        :func:`denoise_light_passes`.  On by default; Cycles only (EEVEE's
-        light is not path-traced).
+    denoise_light : denoise the diffuse light with OpenImageDenoise inside
+        the render: the render's own compositor (ours for the duration, the
+        user's never runs) adds Diffuse Direct and Indirect and runs one
+        Denoise node on the sum, guided by the Diffuse Color and Normal passes
+        (:data:`LIGHT_DENOISE_QUALITY`); the file's Diffuse Direct then holds
+        the denoised sum and Diffuse Indirect 0 (header ``toonLight``; the
+        styles read their sum).  On by default; Cycles only (EEVEE's light is
+        not path-traced).
     supersample : N renders at N x the resolution with the samples divided by
         N squared (1 to :data:`MAX_SUPERSAMPLE`); the caller stylizes at that
         size and filters down (``toon_core.styles.resample``).
@@ -429,20 +440,27 @@ def render_frame_passes(
     target = _absolute(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     original_frame = (scene.frame_current, scene.frame_subframe)
+    # EEVEE's light passes are not path-traced: nothing to denoise.
+    denoising = denoise_light and scene.render.engine == "CYCLES"
     try:
         if frame is not None:
             scene.frame_set(int(frame))
-        with temporary_pass_settings(
-            scene, layer, samples=samples, denoise=denoise, supersample=supersample
-        ):
+        with contextlib.ExitStack() as stack:
+            stack.enter_context(
+                temporary_pass_settings(scene, layer, samples=samples, denoise=denoise, supersample=supersample)
+            )
+            clock = None
+            if denoising:
+                folder = stack.enter_context(_temporary_folder())
+                stack.enter_context(_render_denoises_light(scene, layer, folder))
+                clock = stack.enter_context(_compositor_clock())
             result = bpy.ops.render.render(scene=scene.name, layer=layer.name)
             if "FINISHED" not in result:
                 raise RenderSetupError(
                     f"Rendering the scene {scene.name!r} was cancelled ({', '.join(sorted(result))})"
                 )
-            # EEVEE's light passes are not path-traced: nothing to denoise.
             seconds = _save_render_result(
-                scene, target, denoise_light=denoise_light and scene.render.engine == "CYCLES",
+                scene, target, denoised_light=(folder, layer.name, clock.seconds) if denoising else None,
                 extra={"toonSupersample": str(supersample)},
             )
     finally:
@@ -452,6 +470,36 @@ def render_frame_passes(
     written.denoise_seconds = seconds
     written.supersample = supersample
     return written
+
+
+class _CompositorClock:
+    seconds = 0.0
+
+
+@contextlib.contextmanager
+def _compositor_clock() -> Iterator[_CompositorClock]:
+    """The wall time the render's compositor takes (``composite_pre`` to ``composite_post``)."""
+    import time
+
+    clock = _CompositorClock()
+    started = []
+
+    def pre(*_args):
+        started.append(time.perf_counter())
+
+    def post(*_args):
+        if started:
+            clock.seconds += time.perf_counter() - started.pop()
+
+    handlers = bpy.app.handlers
+    handlers.composite_pre.append(pre)
+    handlers.composite_post.append(post)
+    try:
+        yield clock
+    finally:
+        for handler_list, function in ((handlers.composite_pre, pre), (handlers.composite_post, post)):
+            with contextlib.suppress(ValueError):
+                handler_list.remove(function)
 
 
 def save_render_result_passes(scene, path: str | os.PathLike, *, denoise_light: bool = False) -> PassesPath:
@@ -473,11 +521,21 @@ def save_render_result_passes(scene, path: str | os.PathLike, *, denoise_light: 
     return written
 
 
-def _save_render_result(scene, target: Path, *, denoise_light: bool = False, extra=None) -> float:
+def _save_render_result(scene, target: Path, *, denoise_light: bool = False, denoised_light=None,
+                        extra=None) -> float:
     """Save 'Render Result' with the current (multilayer EXR) settings, denoise, add the matrices.
 
-    Returns the seconds the light denoising took (0.0 when off).
+    ``denoised_light`` is ``(folder, view layer name, compositor seconds)`` when
+    the render's compositor denoised the light into ``folder``
+    (:func:`_render_denoises_light`): it is merged into the file.  Otherwise
+    ``denoise_light`` denoises the file's light afterwards
+    (:func:`denoise_light_passes`).  Returns the seconds the light denoising
+    took (0.0 when off).
     """
+    import time
+
+    from toon_core.io import exr as toon_exr
+
     result = bpy.data.images.get("Render Result")
     if result is None or result.type != "RENDER_RESULT":
         raise RenderSetupError(
@@ -492,9 +550,18 @@ def _save_render_result(scene, target: Path, *, denoise_light: bool = False, ext
             result.save_render(str(partial), scene=scene)
         except RuntimeError as error:
             raise RenderSetupError(f"Could not write {target}: {error}") from None
-        seconds = denoise_light_passes(partial) if denoise_light else 0.0
+        seconds = 0.0
+        if denoised_light is not None:
+            folder, layer_name, compositor_seconds = denoised_light
+            started = time.perf_counter()
+            layers = toon_exr.blender_layers(toon_exr.read_exr(partial, header_only=True).channels)
+            _merge_denoised_light(partial, _written_file(folder, target.name), layers.get(layer_name, {}),
+                                  **{LIGHT_NOTE: LIGHT_NOTE_VALUE})
+            seconds = compositor_seconds + time.perf_counter() - started
+        elif denoise_light:
+            seconds = denoise_light_passes(partial)
         attributes = {"worldToCamera": world_to_camera, "worldToNDC": world_to_ndc, **(extra or {})}
-        if denoise_light:
+        if denoise_light or denoised_light is not None:
             attributes["toonDenoiseSeconds"] = f"{seconds:.4f}"
         add_header_attributes(partial, attributes)
     return seconds
@@ -503,19 +570,39 @@ def _save_render_result(scene, target: Path, *, denoise_light: bool = False, ext
 # --------------------------------------------------------------------------
 # Denoising the diffuse light passes
 
+LIGHT_DENOISE_QUALITY = "FAST"
+"""OpenImageDenoise quality of the light denoising (HIGH, BALANCED or FAST).
+
+Chosen by measurement (tests/blender/test_denoise.py's scene and
+``scripts/bench_batch.py``): BALANCED keeps the bands of the look within the
+test's bounds at 16 samples and costs about half of HIGH."""
+
+LIGHT_DENOISE_PREFILTER = "FAST"
+"""Prefilter of the guides: FAST, because Diffuse Color and Normal are first-hit
+passes and clean already; ACCURATE would denoise them too (about 3x the time)."""
+
+LIGHT_NOTE = "toonLight"
+"""Header attribute of a passes EXR whose light was denoised: what its light passes hold."""
+
+LIGHT_NOTE_VALUE = "denoised: Diffuse Direct holds direct + indirect, Diffuse Indirect is 0"
+
 
 def denoise_light_passes(path: str | os.PathLike, *, layer: str | None = None) -> float:
-    """Denoise the diffuse light passes of a passes EXR in place, with OpenImageDenoise.
+    """Denoise the diffuse light of a passes EXR in place, with OpenImageDenoise, once.
 
-    Blender's compositor does it: a temporary scene (removed afterwards; no
-    other scene or compositor is touched) whose compositor reads ``path``
-    with an Image node and runs a Denoise node (HDR) on Diffuse Direct and on
-    Diffuse Indirect, each guided by Diffuse Color (albedo) and Normal, into
-    a File Output node; rendering it runs the compositor only (there is no
-    Render Layers node).  The denoised light then replaces the noisy in the
-    file; every other channel and the header are kept.  ``layer`` is the
-    view layer in the file (default the first).  A file without light passes
-    is left as it is.  Returns the wall time in seconds.
+    For frames whose render could not denoise its own light (an animation
+    render's frames, :mod:`.handlers`); :func:`render_frame_passes` denoises
+    inside the render instead.  Blender's compositor does it: a temporary
+    scene (removed afterwards; no other scene or compositor is touched) whose
+    compositor reads ``path`` with an Image node, adds Diffuse Direct and
+    Diffuse Indirect (the styles use their sum, ``Passes.light``) and runs one
+    Denoise node (HDR, :data:`LIGHT_DENOISE_QUALITY`) guided by Diffuse Color
+    (albedo) and Normal, into a File Output node; rendering it runs the
+    compositor only.  The denoised sum then replaces Diffuse Direct and
+    Diffuse Indirect becomes 0 (the header says so, :data:`LIGHT_NOTE`); every
+    other channel and the header are kept.  ``layer`` is the view layer in
+    the file (default the first).  A file without light passes is left as it
+    is.  Returns the wall time in seconds.
     """
     import time
 
@@ -533,20 +620,8 @@ def denoise_light_passes(path: str | os.PathLike, *, layer: str | None = None) -
     albedo = next((name for name in _ALBEDO_NAMES if f"{name}.R" in channels), None)
     normal = "Normal" if "Normal.X" in channels else None
     with _temporary_folder() as folder:
-        denoised_file = _run_denoise_compositor(
-            path, layer_name, lights, albedo, normal, contents.size, folder
-        )
-        denoised = toon_exr.read_exr(denoised_file).channels
-        replacements = {}
-        for name in lights:
-            for channel in "RGB":
-                source = next((k for k in denoised if k.endswith(f"{name}.{channel}")), None)
-                if source is None:
-                    raise RenderSetupError(
-                        f"Denoising {path.name} wrote no {name}.{channel} (channels: {', '.join(denoised)})"
-                    )
-                replacements[channels[f"{name}.{channel}"]] = denoised[source]
-    _replace_channels(path, replacements)
+        _run_denoise_compositor(path, layer_name, lights, albedo, normal, contents.size, folder)
+        _merge_denoised_light(path, _written_file(folder, path.name), channels, **{LIGHT_NOTE: LIGHT_NOTE_VALUE})
     return time.perf_counter() - start
 
 
@@ -556,8 +631,12 @@ def _pass_names(role: str) -> tuple[str, ...]:
     return ROLES_BY_NAME[role].blender_names
 
 
-_LIGHT_NAMES = (*_pass_names("light_direct"), *_pass_names("light_indirect"))
+_DIRECT_NAMES = _pass_names("light_direct")
+_INDIRECT_NAMES = _pass_names("light_indirect")
+_LIGHT_NAMES = (*_DIRECT_NAMES, *_INDIRECT_NAMES)
 _ALBEDO_NAMES = _pass_names("albedo")
+_DENOISED = "Light"
+"""The File Output item (and channel prefix) the denoised light is written as."""
 
 
 @contextlib.contextmanager
@@ -572,8 +651,56 @@ def _temporary_folder() -> Iterator[Path]:
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def _run_denoise_compositor(path: Path, layer_name, lights, albedo, normal, size, folder: Path) -> Path:
-    """Render a compositor-only scene: Image(path) -> Denoise per light pass -> File Output in ``folder``."""
+def _denoise_light_nodes(tree, output_of, folder: Path, lights, albedo, normal) -> None:
+    """Add to ``tree``: the light passes added up -> one Denoise node -> a File Output into ``folder``.
+
+    ``output_of(name)`` is the source node's output socket for a pass name.
+    """
+    light = output_of(lights[0])
+    for name in lights[1:]:
+        light = _add_colours(tree, light, output_of(name))
+    denoiser = tree.nodes.new("CompositorNodeDenoise")
+    _set_option(denoiser, "HDR", "use_hdr", True, True)  # light exceeds 1
+    _set_option(denoiser, "Prefilter", "prefilter", LIGHT_DENOISE_PREFILTER.title(), LIGHT_DENOISE_PREFILTER)
+    _set_option(denoiser, "Quality", "quality", LIGHT_DENOISE_QUALITY.title(), LIGHT_DENOISE_QUALITY)
+    tree.links.new(light, denoiser.inputs["Image"])
+    if albedo is not None:
+        tree.links.new(output_of(albedo), denoiser.inputs["Albedo"])
+    if normal is not None:
+        tree.links.new(output_of(normal), denoiser.inputs["Normal"])
+    output = tree.nodes.new("CompositorNodeOutputFile")
+    _set_multilayer_exr_output(output, folder)
+    tree.links.new(denoiser.outputs[0], _add_output_item(output, _DENOISED))
+
+
+def _add_colours(tree, a, b):
+    """A node adding colour sockets ``a`` and ``b`` (unclamped); returns its output socket."""
+    if "ShaderNodeMix" in _compositor_node_types():  # 5.x: the Mix node of every tree
+        node = tree.nodes.new("ShaderNodeMix")
+        node.data_type, node.blend_type, node.clamp_result = "RGBA", "ADD", False
+        _socket(node.inputs, "Factor_Float").default_value = 1.0
+        tree.links.new(a, _socket(node.inputs, "A_Color"))
+        tree.links.new(b, _socket(node.inputs, "B_Color"))
+        return _socket(node.outputs, "Result_Color")
+    node = tree.nodes.new("CompositorNodeMixRGB")  # 4.x
+    node.blend_type, node.use_clamp = "ADD", False
+    node.inputs[0].default_value = 1.0
+    tree.links.new(a, node.inputs[1])
+    tree.links.new(b, node.inputs[2])
+    return node.outputs[0]
+
+
+def _compositor_node_types() -> set[str]:
+    """4.x still has CompositorNodeMixRGB; 5.x replaced it by the shared Mix node."""
+    return set() if hasattr(bpy.types, "CompositorNodeMixRGB") else {"ShaderNodeMix"}
+
+
+def _socket(sockets, identifier: str):
+    return next(socket for socket in sockets if socket.identifier == identifier)
+
+
+def _run_denoise_compositor(path: Path, layer_name, lights, albedo, normal, size, folder: Path) -> None:
+    """Render a compositor-only scene: Image(path) -> light sum -> Denoise -> File Output in ``folder``."""
     width, height = size
     images_before = set(bpy.data.images)
     image = bpy.data.images.load(str(path), check_existing=False)
@@ -598,21 +725,7 @@ def _run_denoise_compositor(path: Path, layer_name, lights, albedo, normal, size
         if hasattr(source, "layer") and layer_name:
             with contextlib.suppress(TypeError, ValueError):
                 source.layer = layer_name
-        output = tree.nodes.new("CompositorNodeOutputFile")
-        _set_multilayer_exr_output(output, folder)
-        for name in lights:
-            socket = _add_output_item(output, name)
-            denoiser = tree.nodes.new("CompositorNodeDenoise")
-            # HDR: light exceeds 1.  Prefilter FAST: the guides are first-hit
-            # passes, clean already; ACCURATE would denoise them too (~3x the time).
-            _set_option(denoiser, "HDR", "use_hdr", True, True)
-            _set_option(denoiser, "Prefilter", "prefilter", "Fast", "FAST")
-            tree.links.new(_output(source, name), denoiser.inputs["Image"])
-            if albedo is not None:
-                tree.links.new(_output(source, albedo), denoiser.inputs["Albedo"])
-            if normal is not None:
-                tree.links.new(_output(source, normal), denoiser.inputs["Normal"])
-            tree.links.new(denoiser.outputs[0], socket)
+        _denoise_light_nodes(tree, lambda name: _output(source, name), folder, lights, albedo, normal)
         try:
             result = bpy.ops.render.render(scene=scene.name)
         except RuntimeError as error:
@@ -623,15 +736,105 @@ def _run_denoise_compositor(path: Path, layer_name, lights, albedo, normal, size
         bpy.data.scenes.remove(scene)
         if group is not None:
             bpy.data.node_groups.remove(group)
-        for leftover in set(bpy.data.images) - images_before:  # ours, and a "Viewer Node" (4.x)
-            if leftover == image or leftover.type == "COMPOSITING":
-                bpy.data.images.remove(leftover)
+        _remove_new_images(images_before, image)
+
+
+def _remove_new_images(images_before, *ours) -> None:
+    for leftover in set(bpy.data.images) - images_before:  # ours, and a "Viewer Node" (4.x)
+        if leftover in ours or leftover.type == "COMPOSITING":
+            bpy.data.images.remove(leftover)
+
+
+@contextlib.contextmanager
+def _render_denoises_light(scene, layer, folder: Path) -> Iterator[None]:
+    """The render's own compositor, meanwhile, denoises the light of ``layer`` into ``folder``.
+
+    Render Layers' Diffuse Direct + Diffuse Indirect -> one Denoise node
+    (guided by Diffuse Color and Normal) -> a File Output node writing a
+    multilayer EXR into ``folder`` while the frame renders: no second render,
+    no passes file read back.  The user's compositor never runs: 5.x renders
+    a node group of ours instead of the scene's (put back on exit); in 4.x the
+    tree belongs to the scene, so every node of the user's is muted meanwhile
+    (a muted File Output writes nothing) and ours are removed afterwards.
+    """
+    render = scene.render
+    saved = _Saved()
+    images_before = set(bpy.data.images)
+    group = None
+    added = []
+    try:
+        saved.set(render, "use_compositing", True)
+        if hasattr(scene, "compositing_node_group"):  # 5.x
+            group = bpy.data.node_groups.new(".toon_light", "CompositorNodeTree")
+            saved.set(scene, "compositing_node_group", group)
+            tree = group
+        else:  # 4.x: the scene's own tree (made, with Blender's default nodes, if it has none)
+            saved.set(scene, "use_nodes", True)
+            tree = scene.node_tree
+            for node in tree.nodes:
+                saved.set(node, "mute", True)
+        before = set(tree.nodes)
+        layers = tree.nodes.new("CompositorNodeRLayers")
+        layers.scene = scene
+        layers.layer = layer.name
+        outputs = {socket.name: socket for socket in layers.outputs if socket.enabled}
+
+        def output_of(name):
+            return outputs[name]
+
+        lights = [next(n for n in names if n in outputs) for names in (_DIRECT_NAMES, _INDIRECT_NAMES)
+                  if any(n in outputs for n in names)]
+        albedo = next((n for n in _ALBEDO_NAMES if n in outputs), None)
+        _denoise_light_nodes(tree, output_of, folder, lights, albedo, "Normal" if "Normal" in outputs else None)
+        added = [node for node in tree.nodes if node not in before]
+        yield
+    finally:
+        if group is None:
+            tree = scene.node_tree
+            for node in added:
+                with contextlib.suppress(ReferenceError, RuntimeError):
+                    tree.nodes.remove(node)
+        saved.restore()
+        if group is not None:
+            bpy.data.node_groups.remove(group)
+        _remove_new_images(images_before)
+
+
+def _written_file(folder: Path, what: str) -> Path:
     written = sorted(folder.glob("*.exr"))
     if len(written) != 1:
         raise RenderSetupError(
-            f"Denoising {path.name}: the compositor wrote {len(written)} files instead of one"
+            f"Denoising the light of {what}: the compositor wrote {len(written)} files instead of one"
         )
     return written[0]
+
+
+def _merge_denoised_light(path: Path, denoised_file: Path, channels: dict[str, str], **attributes) -> None:
+    """Rewrite the passes EXR ``path`` with the denoised light sum in Diffuse Direct and 0 in Indirect.
+
+    ``channels`` is the view layer's ``{"DiffDir.R": full name, ...}`` (toon_core's
+    ``blender_layers``); ``attributes`` are added to every part's header.
+    """
+    from toon_core.io import exr as toon_exr
+
+    denoised = toon_exr.read_exr(denoised_file).channels
+    replacements = {}
+    direct = next((n for n in _DIRECT_NAMES if f"{n}.R" in channels), None)
+    indirect = next((n for n in _INDIRECT_NAMES if f"{n}.R" in channels), None)
+    for channel in "RGB":
+        source = next((k for k in denoised if k.endswith(f"{_DENOISED}.{channel}")), None)
+        if source is None:
+            raise RenderSetupError(
+                f"Denoising {path.name} wrote no {_DENOISED}.{channel} (channels: {', '.join(denoised)})"
+            )
+        light = denoised[source]
+        if direct is None:  # only indirect light (a scene without direct light passes)
+            replacements[channels[f"{indirect}.{channel}"]] = light
+            continue
+        replacements[channels[f"{direct}.{channel}"]] = light
+        if indirect is not None:
+            replacements[channels[f"{indirect}.{channel}"]] = np.zeros_like(light)
+    _replace_channels(path, replacements, attributes)
 
 
 def _set_option(node, socket: str, attribute: str, socket_value, attribute_value) -> None:
@@ -651,7 +854,10 @@ def _output(node, name: str):
 
 
 def _set_multilayer_exr_output(node, folder: Path) -> None:
-    """A File Output node writing one 32-bit multilayer EXR into ``folder`` (5.x and 4.x names)."""
+    """A File Output node writing one 32-bit uncompressed multilayer EXR into ``folder`` (5.x and 4.x names).
+
+    Uncompressed: the file lives only until it is merged into the passes.
+    """
     fmt = node.format
     if hasattr(node, "directory"):  # 5.x
         node.directory = str(folder) + os.sep
@@ -661,7 +867,7 @@ def _set_multilayer_exr_output(node, folder: Path) -> None:
         node.base_path = str(folder / "denoised_")
     fmt.file_format = "OPEN_EXR_MULTILAYER"
     fmt.color_depth = "32"
-    fmt.exr_codec = "ZIP"
+    fmt.exr_codec = "NONE"
     if hasattr(node, "layer_slots"):
         node.layer_slots.clear()
 
@@ -675,9 +881,14 @@ def _add_output_item(node, name: str):
     return node.inputs[name]
 
 
-def _replace_channels(path: Path, replacements: dict[str, np.ndarray]) -> None:
-    """Rewrite the EXR ``path`` with some channels' pixels replaced (parts, headers and layout kept)."""
+def _replace_channels(path: Path, replacements: dict[str, np.ndarray], attributes=None) -> None:
+    """Rewrite the EXR ``path`` with some channels' pixels replaced (parts, headers and layout kept).
+
+    ``attributes`` (name -> string) are set in every part's header as well.
+    """
     import OpenEXR
+
+    extra = {name: str(value) for name, value in (attributes or {}).items()}  # string attributes
 
     with OpenEXR.File(str(path), separate_channels=True) as exr:
         parts = []
@@ -687,6 +898,7 @@ def _replace_channels(path: Path, replacements: dict[str, np.ndarray]) -> None:
                 pixels = replacements.get(name, channel.pixels)
                 channels[name] = OpenEXR.Channel(np.ascontiguousarray(pixels, dtype=channel.pixels.dtype))
             header = {key: value for key, value in part.header.items() if key not in _DERIVED_HEADER}
+            header.update(extra)
             parts.append((part.name(), header, channels))
     if len(parts) == 1 and not parts[0][0]:  # a single-part file (4.x) stays one
         _, header, channels = parts[0]

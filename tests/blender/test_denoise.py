@@ -12,6 +12,9 @@ with shadows, a red wall bouncing red light), 192x108:
   10,000 (measured: see the report of scripts/measure_light.py) and for a tenth
   of the raw passes' count;
 - the denoised light is at least twice as close to the reference as the raw;
+- the light is denoised inside the frame's own render (one render, no second
+  compositor render), once: Diffuse Direct holds the denoised sum of direct
+  and indirect, Diffuse Indirect 0, and the header says so;
 - nothing but the light channels changes, the time is reported, and the user's
   compositor neither runs nor changes.
 """
@@ -100,14 +103,23 @@ def renders(tmp_path_factory):
     user_files = folder / "user_output"
     user_compositor(scene, user_files)
     before = footprint(scene)
-    denoised = render_passes.render_frame_passes(scene, folder / "denoised.exr", samples=FAST)
+    rendered = []
+
+    def count(scene, *_args):
+        rendered.append(scene.name)
+
+    bpy.app.handlers.render_pre.append(count)
+    try:
+        denoised = render_passes.render_frame_passes(scene, folder / "denoised.exr", samples=FAST)
+    finally:
+        bpy.app.handlers.render_pre.remove(count)
     after = footprint(scene)
     raw = render_passes.render_frame_passes(scene, folder / "raw.exr", samples=FAST, denoise_light=False)
     reference = render_passes.render_frame_passes(
         scene, folder / "reference.exr", samples=REFERENCE, denoise_light=False
     )
     return {"denoised": denoised, "raw": raw, "reference": reference, "before": before, "after": after,
-            "user_files": user_files}
+            "user_files": user_files, "rendered": rendered, "scene": scene.name}
 
 
 def bands(passes, smoothing, cleanup=None):
@@ -189,3 +201,24 @@ def test_only_the_light_channels_change_and_the_time_is_reported(renders):
 def test_the_users_compositor_neither_runs_nor_changes(renders):
     assert renders["after"] == renders["before"]
     assert not renders["user_files"].exists()
+
+
+def test_the_light_is_denoised_once_inside_the_render(renders):
+    assert renders["rendered"] == [renders["scene"]]  # no compositor-only scene rendered afterwards
+    header = read_exr(renders["denoised"], header_only=True).header
+    assert header[render_passes.LIGHT_NOTE] == render_passes.LIGHT_NOTE_VALUE
+    assert render_passes.LIGHT_NOTE not in read_exr(renders["raw"], header_only=True).header
+    denoised, raw = read_exr(renders["denoised"]).channels, read_exr(renders["raw"]).channels
+    rgb = "RGB".index
+    direct = sorted((n for n in denoised if any(f".{p}." in n for p in ("Diffuse Direct", "DiffDir"))),
+                    key=lambda n: rgb(n[-1]))
+    indirect = sorted((n for n in denoised if any(f".{p}." in n for p in ("Diffuse Indirect", "DiffInd"))),
+                      key=lambda n: rgb(n[-1]))
+    assert len(direct) == len(indirect) == 3
+    for name in indirect:
+        assert not np.any(denoised[name]), name
+    total = sum(raw[d].astype(np.float64) + raw[i] for d, i in zip(direct, indirect))
+    ours = sum(denoised[d].astype(np.float64) for d in direct)
+    assert abs(ours.mean() - total.mean()) < 0.01 * total.mean()  # the sum of both, denoised
+    passes = toon_core.read_passes(renders["denoised"])
+    np.testing.assert_array_equal(passes.light, np.dstack([denoised[d] for d in direct]))

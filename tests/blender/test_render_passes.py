@@ -191,7 +191,7 @@ def test_exr_holds_every_pass_toon_core_reads(suzanne_render):
     for header in header_of_every_part(path):
         np.testing.assert_array_equal(header["worldToCamera"], world_to_camera)
         np.testing.assert_array_equal(header["worldToNDC"], world_to_ndc)
-        assert header["compression"] == OpenEXR.ZIP_COMPRESSION
+        assert header["compression"] == OpenEXR.NO_COMPRESSION  # read back fast (render_passes.PASSES_CODEC)
 
 
 def test_only_the_chosen_view_layer_is_in_the_file(marker_render):
@@ -399,7 +399,7 @@ def test_temporary_settings_apply_inside_and_revert_on_error():
             image = scene.render.image_settings
             assert layer.name == LAYER
             assert image.file_format == "OPEN_EXR_MULTILAYER" and image.color_depth == "32"
-            assert image.color_mode == "RGBA" and image.exr_codec == "ZIP"
+            assert image.color_mode == "RGBA" and image.exr_codec == render_passes.PASSES_CODEC == "NONE"
             assert scene.render.film_transparent and not scene.render.use_sequencer
             assert not scene.render.use_compositing
             assert scene.cycles.samples == 3 and not scene.cycles.use_denoising
