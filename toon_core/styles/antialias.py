@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backends import compiled_as
 from . import neighbours as nb
 
 _TOWARD_MARK = {"midpoint": 0.0, "edge": 0.25, "marks": 0.5}
@@ -39,6 +40,7 @@ def reach(width: float) -> int:
     return max(int(np.ceil(width / 2 + 0.5)) - 1, 0)
 
 
+@compiled_as("antialias.edge_distance")
 def edge_distance(shape: tuple[int, int], pairs: dict, *, within: float, centre: str = "edge",
                   smooth: bool = True, positions=None) -> np.ndarray:
     """(H, W) float32 distance in pixels from each pixel centre to the line; inf beyond ``within``.
@@ -289,6 +291,7 @@ def coverage_of_distance(distance: np.ndarray, width: float) -> np.ndarray:
     return np.clip(cover, np.float32(0), np.float32(1), out=cover)
 
 
+@compiled_as("antialias.line_coverage")
 def line_coverage(shape: tuple[int, int], pairs: dict, width: float, *, centre: str = "edge",
                   positions=None, crossed: dict | None = None) -> np.ndarray:
     """(H, W) float32 coverage in [0, 1] of the line the marked pairs cross, ``width`` pixels wide.
@@ -302,6 +305,7 @@ def line_coverage(shape: tuple[int, int], pairs: dict, width: float, *, centre: 
     return cover
 
 
+@compiled_as("antialias.foreground_coverage")
 def foreground_coverage(foreground: np.ndarray, *, silhouettes: dict | None = None) -> np.ndarray:
     """(H, W) float32 coverage of the foreground with its silhouettes anti-aliased.
 
