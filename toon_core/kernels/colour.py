@@ -9,19 +9,31 @@ from . import device, pixel_kernel
 
 LINEAR_END = np.float32(0.0031308)
 
+ROOT_STEPS = 8192
+"""Steps of :data:`ENCODED_BY_ROOT` over the square root of the linear value, [0, 1]."""
+ENCODED_BY_ROOT = 1.055 * (np.arange(ROOT_STEPS + 2, dtype=np.float64) / ROOT_STEPS) ** (5 / 6) - 0.055
+"""The power piece of the encoding, 1.055 x^(1/2.4) - 0.055, tabulated at x = (k / ROOT_STEPS)^2: over the
+square root the curve bends so little that straight lines between its steps stay within 1e-8 of it
+(above 0.0031308, where it is used); a table read and an interpolation cost a third of a powf."""
+
 
 @device
 def srgb_encode_value(linear):
-    """One linear value -> its sRGB encoding in [0, 1] (clipped first; NaN -> 0)."""
+    """One linear value -> its sRGB encoding in [0, 1] (clipped first; NaN -> 0).
+
+    Within 6e-8 of the formula in float64, and 1.2e-7 of the NumPy encoding, for every
+    float32 in (0.0031308, 1) (checked exhaustively).
+    """
     if not linear > 0:  # also NaN
         return np.float32(0)
     if linear >= 1:
         return np.float32(1)
     if linear <= LINEAR_END:
         return np.float32(12.92) * linear
-    # the root in float32 (powf: half the time of a float64 pow), the rest in float64: within 1.2e-7 of
-    # the NumPy encoding and 7e-8 of the formula in float64 over every float32 in (0.0031308, 1)
-    return np.float32(1.055 * np.float64(linear ** np.float32(1 / 2.4)) - 0.055)
+    position = np.sqrt(np.float64(linear)) * ROOT_STEPS  # the power piece, read from its table
+    step = int(position)
+    low = ENCODED_BY_ROOT[step]
+    return np.float32(low + (position - step) * (ENCODED_BY_ROOT[step + 1] - low))
 
 
 @device

@@ -54,9 +54,11 @@ def fmax(a, b):
 
 @device
 def painted_channel(base, factor):
-    """One channel of a band's colour: linear ``base`` x ``factor``, kept in [0, 1] (NaN -> 1, as
-    np.fmin does), sRGB-encoded."""
-    channel = fmax(fmin(base * factor, np.float32(1)), np.float32(0))
+    """One channel of a band's colour: linear ``base`` x ``factor`` sRGB-encoded (which clips it to
+    [0, 1]); NaN -> 1, as the reference's np.fmin(channel, 1) makes it."""
+    channel = base * factor
+    if channel != channel:
+        return np.float32(1)
     return srgb_encode_value(channel)
 
 
