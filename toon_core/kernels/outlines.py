@@ -28,6 +28,14 @@ def _least(first, second):
 
 
 @device
+def _value(depth, row, col, relative):
+    """What a pixel's depth steps are measured in: its inverse depth in relative mode, else its depth."""
+    if relative:
+        return np.float32(1) / depth[row, col]
+    return depth[row, col]
+
+
+@device
 def _step_exceeds(first, second, threshold, relative):
     """The step test alone: |second - first| > the limit (``threshold`` x the smaller of the two
     values in relative mode, which is never passed where either is NaN; else ``threshold``)."""
@@ -40,34 +48,26 @@ def _step_exceeds(first, second, threshold, relative):
 
 
 @device
-def _depth_jump(values, foreground, row, col, dy, dx, threshold, relative):
-    """Whether the step of ``values`` (inverse depth in relative mode, else depth) between pixel
+def _depth_jump(depth, foreground, row, col, dy, dx, threshold, relative):
+    """Whether the step of :func:`_value` (inverse depth in relative mode, else depth) between pixel
     (row, col) and its neighbour (row + dy, col + dx), both in the foreground, is larger than the
     threshold after the part that continuing the surface on either side explains (the smallest of
     the step and its differences from the steps before and after it along the axis, where those
     pairs are in the foreground; see ``outlines._unexplained_at``)."""
-    height, width = values.shape
-    first, second = values[row, col], values[row + dy, col + dx]
+    height, width = depth.shape
+    first, second = _value(depth, row, col, relative), _value(depth, row + dy, col + dx, relative)
     here = second - first
     unexplained = abs(here)
     before_row, before_col = row - dy, col - dx
     if before_row >= 0 and before_col >= 0 and foreground[before_row, before_col]:
-        step_before = -(values[before_row, before_col] - first)
+        step_before = -(_value(depth, before_row, before_col, relative) - first)
         unexplained = _least(unexplained, abs(step_before - here))
     after_row, after_col = row + 2 * dy, col + 2 * dx
     if after_row < height and after_col < width and foreground[after_row, after_col]:
-        step_after = values[after_row, after_col] - second
+        step_after = _value(depth, after_row, after_col, relative) - second
         unexplained = _least(unexplained, abs(step_after - here))
     limit = _least(first * threshold, second * threshold) if relative else threshold
     return unexplained > limit
-
-
-@pixel_kernel
-def _inverse(depth, inverse):
-    """(H, W) ``inverse`` = 1 / ``depth`` (what relative steps are measured in)."""
-    for row in numba.prange(depth.shape[0]):
-        for col in range(depth.shape[1]):
-            inverse[row, col] = np.float32(1) / depth[row, col]
 
 
 @device
@@ -81,7 +81,7 @@ def _identity_changes(ids, row, col, dy, dx):
 
 
 @device
-def _outer_pair(depth, values, foreground, ids, row, col, dy, dx, threshold, relative,
+def _outer_pair(depth, foreground, ids, row, col, dy, dx, threshold, relative,
                 mark_first, mark_second):
     """The candidate marks of the pair of (row, col) and (row + dy, col + dx): on the foreground
     pixel at a silhouette; on the nearer pixel of two foreground ones where an identity changes
@@ -90,19 +90,19 @@ def _outer_pair(depth, values, foreground, ids, row, col, dy, dx, threshold, rel
     second_inside = foreground[row + dy, col + dx]
     line = (first_inside & second_inside) & (
         _identity_changes(ids, row, col, dy, dx)
-        | _step_exceeds(values[row, col], values[row + dy, col + dx], threshold, relative))
+        | _step_exceeds(_value(depth, row, col, relative), _value(depth, row + dy, col + dx, relative),
+                        threshold, relative))
     first_is_nearer = depth[row, col] <= depth[row + dy, col + dx]
     mark_first[row, col] = (first_inside & (not second_inside)) | (line & first_is_nearer)
     mark_second[row, col] = (second_inside & (not first_inside)) | (line & (not first_is_nearer))
 
 
 @pixel_kernel
-def _outer_marks(depth, values, foreground, ids, threshold, relative, down_first, down_second,
+def _outer_marks(depth, foreground, ids, threshold, relative, down_first, down_second,
                  right_first, right_second):
     """Candidate outer line marks of every pair (a branch-free body: the loops vectorise).
 
-    depth : (H, W) planar depth; values : (H, W) what steps are measured in (1 / depth if ``relative``,
-    else depth); foreground : (H, W) bool; ids : (first (H, W) id image, whether it is used, second,
+    depth : (H, W) planar depth (steps measured in inverse depth if ``relative``, else in depth); foreground : (H, W) bool; ids : (first (H, W) id image, whether it is used, second,
     whether it is used);
     threshold : float32 (a fraction of the inverse depth if ``relative``, else scene units).
     Writes every pair of the pair images along axis 0 (``down_*``, (H - 1, W)) and axis 1
@@ -110,16 +110,16 @@ def _outer_marks(depth, values, foreground, ids, threshold, relative, down_first
     height, width = foreground.shape
     for row in numba.prange(height):  # each pixel with its right neighbour
         for col in range(width - 1):
-            _outer_pair(depth, values, foreground, ids, row, col, 0, 1, threshold, relative,
+            _outer_pair(depth, foreground, ids, row, col, 0, 1, threshold, relative,
                         right_first, right_second)
     for row in numba.prange(height - 1):  # each pixel with the one below (a loop of its own: both
         for col in range(width):          # in one row's loop run at a fifth of the speed)
-            _outer_pair(depth, values, foreground, ids, row, col, 1, 0, threshold, relative,
+            _outer_pair(depth, foreground, ids, row, col, 1, 0, threshold, relative,
                         down_first, down_second)
 
 
 @pixel_kernel
-def _confirm_jumps(values, foreground, ids, threshold, relative, down, crossed, mark_first, mark_second,
+def _confirm_jumps(depth, foreground, ids, threshold, relative, down, crossed, mark_first, mark_second,
                    kept):
     """The exact depth test on the candidate pairs ``crossed`` (flat indices into the pair images
     ``mark_*`` along axis 0 if ``down``, else 1): a pair of foreground pixels with the same
@@ -132,7 +132,7 @@ def _confirm_jumps(values, foreground, ids, threshold, relative, down, crossed, 
         kept[i] = True
         if (foreground[row, col] and foreground[row + dy, col + dx]
                 and not _identity_changes(ids, row, col, dy, dx)
-                and not _depth_jump(values, foreground, row, col, dy, dx, threshold, relative)):
+                and not _depth_jump(depth, foreground, row, col, dy, dx, threshold, relative)):
             kept[i] = False
             mark_first[row, col] = False
             mark_second[row, col] = False
@@ -177,10 +177,6 @@ def outer_line_pairs(depth, foreground, *, threshold=0.02, mode="relative", iden
     depth = np.ascontiguousarray(depth)
     foreground = np.ascontiguousarray(foreground, dtype=bool)
     relative = mode == "relative"
-    values = depth
-    if relative:
-        values = np.empty(depth.shape, np.result_type(np.float32, depth.dtype))
-        _inverse(depth, values)
     identities = tuple(identities)
     if len(identities) > 2:  # (the styles compare two at most: object and material)
         from ..styles.outlines import outer_line_pairs as lines
@@ -189,7 +185,7 @@ def outer_line_pairs(depth, foreground, *, threshold=0.02, mode="relative", iden
     ids = _identity_images(identities, depth)
     down, right = _pair_images(foreground.shape, np.empty)
     threshold = np.float32(threshold)
-    _outer_marks(depth, values, foreground, ids, threshold, relative, *down, *right)
+    _outer_marks(depth, foreground, ids, threshold, relative, *down, *right)
     from ..styles.outlines import Pairs
 
     pairs = Pairs()
@@ -197,7 +193,7 @@ def outer_line_pairs(depth, foreground, *, threshold=0.02, mode="relative", iden
     for axis, marks in ((0, down), (1, right)):
         candidates = crossed_pairs(*marks)
         kept = np.empty(candidates.size, bool)
-        _confirm_jumps(values, foreground, ids, threshold, relative, axis == 0, candidates, *marks, kept)
+        _confirm_jumps(depth, foreground, ids, threshold, relative, axis == 0, candidates, *marks, kept)
         pairs[axis] = marks
         pairs.crossed[axis] = candidates[kept]
     return pairs
