@@ -131,22 +131,23 @@ def depth_steps(z, row, col):
 
 
 @device
-def frame_value(row, col, z, normal, normal_to_world, slope_cols, slope_rows,
-                offset_cols, offset_rows, rotation, steps):
+def frame_value(row, col, z, normal, slope_cols, offset_cols, row_parts, camera, to_world):
     """(u, v, u_cols, u_rows, v_cols, v_rows) of one pixel (see ``SurfaceFrame.at``).
 
-    The world position is ``z A + B`` (A, B a per-column plus a per-row part per world axis);
-    u is world Y where the normal is mostly along X, else X; v is Y where it is mostly
-    along Z, else Z; their signs make the frame right-handed about the outward normal.
-    The screen derivatives: d/dcolumn = z_cols A + (z sax + sbx) R0, d/drow = z_rows A + (z say + sby) R1.
+    The world position is ``z A + B``: per world axis j, A_j = slope_cols[j, col] + row_parts[j]
+    and B_j = offset_cols[j, col] + row_parts[3 + j] (the row's parts, :func:`row_parts_of`).
+    u is world Y where the normal is mostly along X, else X; v is Y where it is mostly along Z,
+    else Z; their signs make the frame right-handed about the outward normal.  The screen
+    derivatives: d/dcolumn = z_cols A + (z sax + sbx) R0, d/drow = z_rows A + (z say + sby) R1,
+    ``camera`` = (sax, sbx, say, sby, R0 (3), R1 (3)); ``to_world`` = (1 for camera-space
+    normals else 0, then the 3 x 3 rotation of the normals into the world, row-major).
     """
     z, z_cols, z_rows = depth_steps(z, row, col)
     nx, ny, nz = normal[row, col, 0], normal[row, col, 1], normal[row, col, 2]
-    if normal_to_world.shape[0] == 3:  # camera-space normals into the world
-        r = normal_to_world
-        nx, ny, nz = (nx * r[0, 0] + ny * r[1, 0] + nz * r[2, 0],
-                      nx * r[0, 1] + ny * r[1, 1] + nz * r[2, 1],
-                      nx * r[0, 2] + ny * r[1, 2] + nz * r[2, 2])
+    if to_world[0] != 0:  # camera-space normals into the world
+        nx, ny, nz = (nx * to_world[1] + ny * to_world[4] + nz * to_world[7],
+                      nx * to_world[2] + ny * to_world[5] + nz * to_world[8],
+                      nx * to_world[3] + ny * to_world[6] + nz * to_world[9])
     along_z = abs(nz) > max(abs(nx), abs(ny))
     along_x = abs(nx) > abs(ny) and not along_z
     if along_x:
@@ -156,29 +157,41 @@ def frame_value(row, col, z, normal, normal_to_world, slope_cols, slope_rows,
     else:
         flip_u = ny > 0
     flip_v = along_z and nz < 0
-    u_axis = 1 if along_x else 0
-    v_axis = 1 if along_z else 2
-    across = z * steps[0] + steps[1]
-    down = z * steps[2] + steps[3]
-    u, u_cols, u_rows = axis_coordinate(row, col, u_axis, flip_u, z, z_cols, z_rows, across, down,
-                                        slope_cols, slope_rows, offset_cols, offset_rows, rotation)
-    v, v_cols, v_rows = axis_coordinate(row, col, v_axis, flip_v, z, z_cols, z_rows, across, down,
-                                        slope_cols, slope_rows, offset_cols, offset_rows, rotation)
+    across = z * camera[0] + camera[1]
+    down = z * camera[2] + camera[3]
+    # u along world Y where the normal is mostly along X, else X; v along Y where mostly along Z, else Z
+    if along_x:
+        u, u_cols, u_rows = axis_coordinate(flip_u, z, z_cols, z_rows, across, down, slope_cols[1, col] + row_parts[1],
+                                            offset_cols[1, col] + row_parts[4], camera[5], camera[8])
+    else:
+        u, u_cols, u_rows = axis_coordinate(flip_u, z, z_cols, z_rows, across, down, slope_cols[0, col] + row_parts[0],
+                                            offset_cols[0, col] + row_parts[3], camera[4], camera[7])
+    if along_z:
+        v, v_cols, v_rows = axis_coordinate(flip_v, z, z_cols, z_rows, across, down, slope_cols[1, col] + row_parts[1],
+                                            offset_cols[1, col] + row_parts[4], camera[5], camera[8])
+    else:
+        v, v_cols, v_rows = axis_coordinate(flip_v, z, z_cols, z_rows, across, down, slope_cols[2, col] + row_parts[2],
+                                            offset_cols[2, col] + row_parts[5], camera[6], camera[9])
     return u, v, u_cols, u_rows, v_cols, v_rows
 
 
 @device
-def axis_coordinate(row, col, axis, flip, z, z_cols, z_rows, across, down,
-                    slope_cols, slope_rows, offset_cols, offset_rows, rotation):
-    """(coordinate, d/dcolumn, d/drow) of the world position along world ``axis`` (negated where ``flip``)."""
-    slope = slope_cols[axis, col] + slope_rows[axis, row]
-    offset = offset_cols[axis, col] + offset_rows[axis, row]
+def axis_coordinate(flip, z, z_cols, z_rows, across, down, slope, offset, r0, r1):
+    """(coordinate, d/dcolumn, d/drow) of the world position along a world axis whose ray slope and offset
+    are ``slope`` and ``offset`` and whose camera rotation components are ``r0``, ``r1`` (negated where ``flip``)."""
     coordinate = z * slope + offset
-    cols = z_cols * slope + across * rotation[0, axis]
-    rows = z_rows * slope + down * rotation[1, axis]
+    cols = z_cols * slope + across * r0
+    rows = z_rows * slope + down * r1
     if flip:
         return -coordinate, -cols, -rows
     return coordinate, cols, rows
+
+
+@device
+def row_parts_of(slope_rows, offset_rows, row):
+    """The per-row parts of the world position's slope (3) and offset (3) at ``row``."""
+    return (slope_rows[0, row], slope_rows[1, row], slope_rows[2, row],
+            offset_rows[0, row], offset_rows[1, row], offset_rows[2, row])
 
 
 # ------------------------------------------------------------------------------- the kernels
@@ -193,30 +206,32 @@ def _foreground_depth(depth, foreground, z):
 
 @pixel_kernel
 def _anchored_hatch(light, drawable, tables, thresholds, tone_scale, sines, cosines, spacing,
-                    z, normal, normal_to_world, slope_cols, slope_rows, offset_cols, offset_rows, rotation, steps, ink):
+                    z, normal, slope_cols, slope_rows, offset_cols, offset_rows, camera, to_world, ink):
     """Ink (h, w) of strokes anchored to the surfaces: per pixel the tone's coverages, the frame,
     each direction's strokes (direction 2 below the first cross level, 3 below the second)."""
     height, width = light.shape
     white, cross_1, cross_2 = thresholds[0], thresholds[1], thresholds[2]
+    sine_1, sine_2, sine_3, cosine_1, cosine_2, cosine_3 = sines[0], sines[1], sines[2], cosines[0], cosines[1], cosines[2]
     for row in numba.prange(height):
         level_1 = level_2 = level_3 = F1  # each direction's last scale along the row: where the next search starts
+        row_parts = row_parts_of(slope_rows, offset_rows, row)
         for col in range(width):
             tone = light[row, col]
             if not (drawable[row, col] and tone < white):
                 ink[row, col] = F0
                 continue
             entry = coverage_index(tone, white, tone_scale, tables.shape[1])
-            u, v, u_cols, u_rows, v_cols, v_rows = frame_value(
-                row, col, z, normal, normal_to_world, slope_cols, slope_rows, offset_cols, offset_rows, rotation, steps)
-            stroke, level_1 = anchored_ink_value(u, v, u_cols, u_rows, v_cols, v_rows, sines[0], cosines[0],
+            u, v, u_cols, u_rows, v_cols, v_rows = frame_value(row, col, z, normal, slope_cols, offset_cols,
+                                                               row_parts, camera, to_world)
+            stroke, level_1 = anchored_ink_value(u, v, u_cols, u_rows, v_cols, v_rows, sine_1, cosine_1,
                                                  tables[0, entry], spacing, level_1)
             paper = F1 - stroke
             if tone < cross_1:
-                stroke, level_2 = anchored_ink_value(u, v, u_cols, u_rows, v_cols, v_rows, sines[1], cosines[1],
+                stroke, level_2 = anchored_ink_value(u, v, u_cols, u_rows, v_cols, v_rows, sine_2, cosine_2,
                                                      tables[1, entry], spacing, level_2)
                 paper *= F1 - stroke
                 if tone < cross_2:
-                    stroke, level_3 = anchored_ink_value(u, v, u_cols, u_rows, v_cols, v_rows, sines[2], cosines[2],
+                    stroke, level_3 = anchored_ink_value(u, v, u_cols, u_rows, v_cols, v_rows, sine_3, cosine_3,
                                                          tables[2, entry], spacing, level_3)
                     paper *= F1 - stroke
             ink[row, col] = F1 - paper
@@ -254,13 +269,13 @@ def _paint(strokes, lines, contours, base, step, out):
 
 
 @pixel_kernel
-def _frame(z, normal, normal_to_world, slope_cols, slope_rows, offset_cols, offset_rows, rotation, steps, frame):
+def _frame(z, normal, slope_cols, slope_rows, offset_cols, offset_rows, camera, to_world, frame):
     """(6, h, w) ``frame``: :func:`frame_value` at every pixel (for tests)."""
     height, width = z.shape
     for row in numba.prange(height):
+        row_parts = row_parts_of(slope_rows, offset_rows, row)
         for col in range(width):
-            values = frame_value(row, col, z, normal, normal_to_world, slope_cols, slope_rows,
-                                 offset_cols, offset_rows, rotation, steps)
+            values = frame_value(row, col, z, normal, slope_cols, offset_cols, row_parts, camera, to_world)
             for number in range(6):
                 frame[number, row, col] = values[number]
 
@@ -295,12 +310,16 @@ def _frame_arrays(surface):
         for axis in range(3):
             values[axis] = table[axis][part]
         tables.append(values)
-    normal_to_world = (np.zeros((0, 3), np.float32) if surface.normal_to_world is None
-                       else _contiguous(surface.normal_to_world))
+    rotation = np.asarray(surface.rotation, np.float32)
+    camera = tuple(np.float32(value) for value in (*surface.steps, *rotation[0], *rotation[1]))
+    to_world = np.zeros(10, np.float32)
+    if surface.normal_to_world is not None:
+        to_world[0] = 1
+        to_world[1:] = np.asarray(surface.normal_to_world, np.float32).reshape(-1)
     z = np.empty(surface.shape, np.float32)
     _foreground_depth(_contiguous(surface.depth), _contiguous(surface.foreground, np.bool_), z)
-    return (z, _contiguous(surface.normal),
-            normal_to_world, *tables, _contiguous(surface.rotation), np.array(surface.steps, np.float32))
+    return (z, _contiguous(surface.normal), tables[0], tables[1], tables[2], tables[3], camera,
+            tuple(np.float32(value) for value in to_world))
 
 
 def hatch_ink(intensity, drawable, *, spacing=7.0, angle=45.0, white_threshold=0.8, cross_level_1=0.55,
@@ -319,7 +338,7 @@ def hatch_ink(intensity, drawable, *, spacing=7.0, angle=45.0, white_threshold=0
             intensity, drawable, spacing=spacing, angle=angle, white_threshold=white_threshold,
             cross_level_1=cross_level_1, cross_level_2=cross_level_2, surface=surface, origin=origin)
     height, width = drawable.shape
-    ink = np.zeros((height, width), np.float32)
+    ink = np.empty((height, width), np.float32)  # (the kernels write every pixel)
     if height == 0 or width == 0:
         return ink
     light = intensity(slice(0, height)) if callable(intensity) else srgb_decode(np.asarray(intensity, np.float32))
