@@ -40,14 +40,14 @@ def _most(first, second):
     return first if first >= second else second
 
 
-@pixel_kernel
+@serial_kernel
 def _taubin_step(t, movable, left, right, left_u, left_f, left_along, left_across, right_u, right_f,
                  right_along, right_across, step, moved):
-    """One step of :func:`toon_core.styles.antialias._smooth` for every movable point i (in
-    parallel; reads ``t``, writes ``moved[i]``): towards where the chord between its two
+    """One step of :func:`toon_core.styles.antialias._smooth` for every movable point i (reads
+    ``t``, writes ``moved[i]``): towards where the chord between its two
     neighbours crosses its pair, by ``step``, clipped to +-0.5 pixel."""
     half = np.float32(0.5)
-    for i in numba.prange(movable.size):
+    for i in range(movable.size):
         t_left, t_right = t[left[i]], t[right[i]]
         lu = left_u[i] + t_left * left_along[i]
         lf = left_f[i] + t_left * left_across[i]

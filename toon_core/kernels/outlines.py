@@ -118,7 +118,7 @@ def _outer_marks(depth, foreground, ids, threshold, relative, down_first, down_s
                         down_first, down_second)
 
 
-@pixel_kernel
+@serial_kernel
 def _confirm_jumps(depth, foreground, ids, threshold, relative, down, crossed, mark_first, mark_second,
                    kept):
     """The exact depth test on the candidate pairs ``crossed`` (flat indices into the pair images
@@ -127,7 +127,7 @@ def _confirm_jumps(depth, foreground, ids, threshold, relative, down, crossed, m
     says whether pair i still crosses a line."""
     dy, dx = (1, 0) if down else (0, 1)
     pair_width = mark_first.shape[1]
-    for i in numba.prange(crossed.size):
+    for i in range(crossed.size):
         row, col = crossed[i] // pair_width, crossed[i] % pair_width
         kept[i] = True
         if (foreground[row, col] and foreground[row + dy, col + dx]
@@ -256,13 +256,13 @@ def _turns_most(normal, foreground, row, col, dy, dx):
     return True
 
 
-@pixel_kernel
+@serial_kernel
 def _suppress(normal, foreground, threshold, hysteresis, down, turning, pair_width, strong, kept):
     """Per turning pair ``turning[i]`` (flat index into the pair image along axis 0 if ``down``,
     else 1; ``pair_width`` its width): ``strong[i]``, its normals' dot is below ``threshold``;
     ``kept[i]``, it passes :func:`_turns_most` (always without ``hysteresis``)."""
     dy, dx = (1, 0) if down else (0, 1)
-    for i in numba.prange(turning.size):
+    for i in range(turning.size):
         row, col = turning[i] // pair_width, turning[i] % pair_width
         strong[i] = _dot(normal, row, col, row + dy, col + dx) < threshold
         kept[i] = (not hysteresis) or _turns_most(normal, foreground, row, col, dy, dx)
@@ -291,12 +291,12 @@ def _reach_from_strong(down, turning, pair_width, strong, kept, allowed, reached
             flood_from(other_row, other_col, allowed, reached, stack)
 
 
-@pixel_kernel
+@serial_kernel
 def _mark_nearer(depth, use_depth, down, flat, reached, use_reached, pair_width, kept, mark_first, mark_second):
     """Marks of the pairs ``flat`` (flat indices into the pair images ``mark_*`` along axis 0 if
     ``down``, else 1) that are ``kept`` and, when ``use_reached``, touch a ``reached`` pixel (then
     ``kept`` is cleared for the others): on the nearer pixel (``depth``), the first without depth."""
-    for i in numba.prange(flat.size):
+    for i in range(flat.size):
         row, col = flat[i] // pair_width, flat[i] % pair_width
         other_row, other_col = (row + 1, col) if down else (row, col + 1)
         if use_reached and not (reached[row, col] or reached[other_row, other_col]):
