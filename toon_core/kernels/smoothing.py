@@ -57,43 +57,53 @@ def _inverse_kernel(depth, inverse):
 
 
 @device
-def _same_surface(foreground, inverse, normal, identity, row, col, down, across, has_sides):
-    """Whether pixel (row, col) and the next one along (down, across) lie on one smooth surface.
-
-    The next pixel must be inside the image; ``has_sides``: the pixels before (row, col) and
-    after the next one are inside too, so the steps in inverse depth on either side are known
-    (a constant at each call: the loops calling this vectorise)."""
+def _smooth_join(foreground, normal, identity, row, col, down, across):
+    """Pixel (row, col) and the next one along (down, across) (inside the image) are both
+    foreground, of one object, and their normals turn by less than a crease."""
     row2, col2 = row + down, col + across
     crease = normal[row, col, 0] * normal[row2, col2, 0]
     crease += normal[row, col, 1] * normal[row2, col2, 1]
     crease += normal[row, col, 2] * normal[row2, col2, 2]
-    # a discontinuity: the step in inverse depth exceeds DEPTH_STEP of the inverse depth and
-    # DEPTH_STEP_RATIO times the smaller of the steps before and after (a plane has them equal)
+    # all at once (& of booleans, no short-circuit: the loop over the row vectorises)
+    return (foreground[row, col] & foreground[row2, col2] & (identity[row, col] == identity[row2, col2])
+            & (crease >= CREASE_COSINE))  # False for NaN too
+
+
+@device
+def _depth_continues(inverse, row, col, down, across, has_sides):
+    """No discontinuity in inverse depth between (row, col) and the next pixel along (down,
+    across): the step is at most DEPTH_STEP of the inverse depth or DEPTH_STEP_RATIO times the
+    smaller of the steps before and after (a plane has them equal; NaN: a discontinuity).
+    ``has_sides``: the pixels before and after are inside the image (else only the first test;
+    a constant at each call, so the loops calling this vectorise)."""
+    row2, col2 = row + down, col + across
     step = abs(inverse[row2, col2] - inverse[row, col])
     limit = _maximum(inverse[row, col] * DEPTH_STEP, inverse[row2, col2] * DEPTH_STEP)
     if has_sides:
         before = abs(inverse[row, col] - inverse[row - down, col - across])
         after = abs(inverse[row2 + down, col2 + across] - inverse[row2, col2])
         limit = _maximum(limit, _minimum(before, after) * DEPTH_STEP_RATIO)
-    # all five at once (& of booleans, no short-circuit: the loop over the row vectorises)
-    return (foreground[row, col] & foreground[row2, col2] & (identity[row, col] == identity[row2, col2])
-            & (crease >= CREASE_COSINE) & (step <= limit))  # False for NaN too
+    return step <= limit
 
 
 @pixel_kernel
 def _row_link_kernel(foreground, inverse, normal, identity, linked):
-    """linked[row, col]: pixel (row, col) and its right neighbour lie on one smooth surface.
+    """linked[row, col]: pixel (row, col) and its right neighbour lie on one smooth surface
+    (:func:`_smooth_join`, :func:`_depth_continues`).
 
     foreground (H, W) bool; inverse (H, W) float32 inverse planar depth (1 / scene units);
     normal (H, W, 3) float32 unit normals; identity (H, W) object labels; linked (H, W) bool,
-    False in the last column.  A row's first and last links have no step before / after them."""
+    False in the last column.  A row's first and last links have no step before / after them.
+    Two loops over the row (each vectorises; one loop with all the tests does not)."""
     height, width = foreground.shape
     for row in numba.prange(height):
+        for col in range(width - 1):
+            linked[row, col] = _smooth_join(foreground, normal, identity, row, col, 0, 1)
         for col in range(1, width - 2):
-            linked[row, col] = _same_surface(foreground, inverse, normal, identity, row, col, 0, 1, True)
+            linked[row, col] &= _depth_continues(inverse, row, col, 0, 1, True)
         for col in (0, width - 2):
             if 0 <= col < width - 1:
-                linked[row, col] = _same_surface(foreground, inverse, normal, identity, row, col, 0, 1, False)
+                linked[row, col] &= _depth_continues(inverse, row, col, 0, 1, False)
         linked[row, width - 1] = False
 
 
@@ -107,12 +117,15 @@ def _column_link_kernel(foreground, inverse, normal, identity, linked):
         if row + 1 >= height:
             for col in range(width):
                 linked[row, col] = False
-        elif row >= 1 and row + 2 < height:
+            continue
+        for col in range(width):
+            linked[row, col] = _smooth_join(foreground, normal, identity, row, col, 1, 0)
+        if row >= 1 and row + 2 < height:
             for col in range(width):
-                linked[row, col] = _same_surface(foreground, inverse, normal, identity, row, col, 1, 0, True)
+                linked[row, col] &= _depth_continues(inverse, row, col, 1, 0, True)
         else:
             for col in range(width):
-                linked[row, col] = _same_surface(foreground, inverse, normal, identity, row, col, 1, 0, False)
+                linked[row, col] &= _depth_continues(inverse, row, col, 1, 0, False)
 
 
 @device
@@ -193,20 +206,21 @@ def _row_pass_kernel(light, foreground, linked, strides, halves, out):
     light (H, W, C) float32, any strides (planar or interleaved); out (C, H, W) float32; foreground (H, W) bool; linked (H, W) bool: (row, col) links
     to (row, col + 1) (False in the last column); strides, halves (S,) int64 (box_stages)."""
     height, width, channels = light.shape
+    one, none = np.float32(1), np.float32(0)
     most = 0  # the links the widest stage needs
     for stage in range(strides.size):
         most = max(most, strides[stage] * halves[stage])
     for row in numba.prange(height):
-        ahead = np.empty(width, np.float32)  # unbroken links to the right of each pixel (up to most)
-        behind = np.empty(width, np.float32)  # ... and to its left
-        run = 0
-        for col in range(width - 1, -1, -1):
-            run = min(run + 1, most) if linked[row, col] else 0
-            ahead[col] = run
-        run = 0
-        for col in range(width):
-            behind[col] = run
-            run = min(run + 1, most) if linked[row, col] else 0
+        ahead = np.zeros(width, np.float32)  # unbroken links to the right of each pixel (up to most)
+        behind = np.zeros(width, np.float32)  # ... and to its left
+        for offset in range(min(most, width - 1)):  # a run that reached offset goes on if the next holds
+            reached = np.float32(offset)
+            on = linked[row, offset:]  # the link ``offset`` on from each pixel, as a view from col 0
+            for col in range(width - offset):
+                ahead[col] += one if (ahead[col] == reached) & on[col] else none
+            at, back = behind[offset + 1:], linked[row, :width - 1 - offset]  # pixel col + offset + 1 ...
+            for col in range(width - 1 - offset):  # ... gains the link into the pixel offset before it
+                at[col] += one if (at[col] == reached) & back[col] else none
         counts = np.empty((strides.size, width), np.float32)
         for stage in range(strides.size):
             _count_reached(ahead, behind, strides[stage], halves[stage], counts[stage])
@@ -236,14 +250,14 @@ def _column_stage_kernel(values, linked, stride, half, out):
         behind = np.zeros(width, np.float32)  # ... and above it
         for offset in range(min(most, height - 1 - row)):  # a run that reached offset goes on if the next holds
             reached = np.float32(offset)
+            below = linked[row + offset]
             for col in range(width):
-                if ahead[col] == reached and linked[row + offset, col]:
-                    ahead[col] = reached + one
+                ahead[col] += one if (ahead[col] == reached) & below[col] else none
         for offset in range(min(most, row)):
             reached = np.float32(offset)
+            above = linked[row - 1 - offset]
             for col in range(width):
-                if behind[col] == reached and linked[row - 1 - offset, col]:
-                    behind[col] = reached + one
+                behind[col] += one if (behind[col] == reached) & above[col] else none
         count = np.empty(width, np.float32)
         _count_reached(ahead, behind, stride, half, count)
         for c in range(channels):
