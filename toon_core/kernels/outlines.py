@@ -102,9 +102,9 @@ def _outer_marks(depth, foreground, ids, threshold, relative, down_first, down_s
                  right_first, right_second):
     """Candidate outer line marks of every pair (a branch-free body: the loops vectorise).
 
-    depth : (H, W) planar depth (steps measured in inverse depth if ``relative``, else in depth); foreground : (H, W) bool; ids : (first (H, W) id image, whether it is used, second,
-    whether it is used);
-    threshold : float32 (a fraction of the inverse depth if ``relative``, else scene units).
+    depth : (H, W) planar depth (steps measured in inverse depth if ``relative``, else in depth);
+    foreground : (H, W) bool; ids : (first (H, W) id image, whether it is used, second, whether it
+    is used); threshold : float32 (a fraction of the inverse depth if ``relative``, else scene units).
     Writes every pair of the pair images along axis 0 (``down_*``, (H - 1, W)) and axis 1
     (``right_*``, (H, W - 1))."""
     height, width = foreground.shape
@@ -144,11 +144,11 @@ def crossed_pairs(mark_first: np.ndarray, mark_second: np.ndarray) -> np.ndarray
     return np.flatnonzero(mark_first | mark_second)
 
 
-def _pair_images(shape: tuple[int, int], make=np.zeros):
-    """Pair images along axis 0 and axis 1 of a picture of ``shape`` (all False with ``np.zeros``)."""
+def _pair_images(shape: tuple[int, int]):
+    """Pair images (uninitialised) along axis 0 and axis 1 of a picture of ``shape``."""
     height, width = shape
-    return ((make((height - 1, width), bool), make((height - 1, width), bool)),
-            (make((height, width - 1), bool), make((height, width - 1), bool)))
+    return ((np.empty((height - 1, width), bool), np.empty((height - 1, width), bool)),
+            (np.empty((height, width - 1), bool), np.empty((height, width - 1), bool)))
 
 
 def _identity_images(identities, depth):
@@ -157,15 +157,6 @@ def _identity_images(identities, depth):
     images = [np.ascontiguousarray(ids) for ids in identities]
     images += [depth] * (2 - len(images))
     return images[0], len(identities) > 0, images[1], len(identities) > 1
-
-
-def _pairs(down, right):
-    from ..styles.outlines import Pairs
-
-    pairs = Pairs()
-    pairs[0], pairs[1] = down, right
-    pairs.crossed = {0: crossed_pairs(*down), 1: crossed_pairs(*right)}
-    return pairs
 
 
 def outer_line_pairs(depth, foreground, *, threshold=0.02, mode="relative", identities=(),
@@ -183,7 +174,7 @@ def outer_line_pairs(depth, foreground, *, threshold=0.02, mode="relative", iden
 
         return lines.reference(depth, foreground, threshold=threshold, mode=mode, identities=identities)
     ids = _identity_images(identities, depth)
-    down, right = _pair_images(foreground.shape, np.empty)
+    down, right = _pair_images(foreground.shape)
     threshold = np.float32(threshold)
     _outer_marks(depth, foreground, ids, threshold, relative, *down, *right)
     from ..styles.outlines import Pairs
