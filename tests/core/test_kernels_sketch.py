@@ -127,3 +127,14 @@ def test_traced_changes_give_up_as_the_reference_where_most_pairs_may_change(mon
     drawn[:] = False  # two background pixels never change
     _same(sketch.traced_pairs.compiled(bands, drawn, surface, layers=4, threshold=0.15),
           sketch.traced_pairs.reference(bands, drawn, surface, layers=4, threshold=0.15))
+
+
+def test_a_change_between_colours_as_bright_is_marked_on_the_first_pixel_as_the_reference():
+    # red beside green beside blue: every pair changes, and no pixel of it is darker than the other
+    rgb = np.zeros((3, 3, 3), np.float32)
+    for col in range(3):
+        rgb[:, col, col] = 1
+    rgb[1] = rgb[1, ::-1]  # columns and rows alike
+    compiled = sketch.colour_change_pairs.compiled(rgb, threshold=0.5)
+    _same(compiled, sketch.colour_change_pairs.reference(rgb, threshold=0.5))
+    assert compiled[1][0].all() and not compiled[1][1].any()  # along rows, the first of each pair
