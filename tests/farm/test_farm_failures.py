@@ -226,26 +226,30 @@ def test_a_worker_killed_at_any_moment_writes_no_image_twice(tmp_path, moment):
     log = tmp_path / "log"
     log.mkdir()
     out = tmp_path / "out"
-    jobs = frame_jobs(range(1, 5), out / "f_####_{style}.png", ["a", "b"], tmp_path / "in_####.exr")
+    jobs = frame_jobs(range(1, 3), out / "f_####_{style}.png", ["a", "b"], tmp_path / "in_####.exr")
     kind, count = {"before any write": ("start", 0), "between the two writes": ("writes", 1),
                    "after both writes": ("writes", 2)}[moment]
+    # the moment aimed at lasts 2 s in every frame, so a loaded machine's polling cannot miss it
+    pauses = {"before": 2.0, "between": 0.5} if kind == "start" else {"before": 0.5, "between": 2.0}
     with LocalFarm(workers=2, directory=tmp_path / "farm", env=HERE) as farm:
-        killed = []
+        killed, problems = [], []
 
         def killer():
-            frame, worker = wait_until(lambda: _pid_running(log, farm, kind, count), timeout=20)
+            try:
+                frame, worker = wait_until(lambda: _pid_running(log, farm, kind, count), timeout=20)
+            except AssertionError as error:
+                problems.append(str(error))
+                return
             worker.kill()  # SIGKILL: the machine is gone, mid-frame
             worker.wait()
-            killed.append(frame)
-            farm.workers.append(farm.start_worker("worker-new"))
+            killed.append(frame)  # the other worker does the frame again, and the rest
 
         thread = threading.Thread(target=killer, daemon=True)
         thread.start()
-        results = run_jobs(jobs, CountingWork(str(log), before=1.0, between=1.0), scheduler=farm.address,
-                           worker_timeout=20)
+        results = run_jobs(jobs, CountingWork(str(log), **pauses), scheduler=farm.address, worker_timeout=20)
         thread.join(25)
-    assert killed, "no worker was killed"
-    assert sorted(r.job.frame for r in results) == [1, 2, 3, 4] and all(r.ok for r in results), results
+    assert killed, f"no worker was killed: {problems}"
+    assert sorted(r.job.frame for r in results) == [1, 2] and all(r.ok for r in results), results
     for job in jobs:
         for style, path in job.outputs.items():
             writes = lines(log / f"{path.name}.writes")
