@@ -29,7 +29,7 @@ from toon_core.synthetic import still_life
 TOON_CORE = [sys.executable, "-m", "toon_core"]
 
 
-def run(*args, timeout=120, **kwargs):
+def run(*args, timeout=600, **kwargs):  # a first Numba compile of every style can take minutes on a loaded machine
     return subprocess.run([*TOON_CORE, *map(str, args)], capture_output=True, text=True, timeout=timeout, **kwargs)
 
 
