@@ -300,6 +300,12 @@ def _contiguous(values, dtype=np.float32) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=dtype)
 
 
+def _typed(values, dtype=np.float32) -> np.ndarray:
+    """``values`` as an array of ``dtype``, without a copy when it is one already: views (a crop of the
+    frame's passes, rows of a bigger image) are read in place (the kernels index any strides)."""
+    return np.asarray(values, dtype=dtype)
+
+
 def _frame_arrays(surface):
     """The arrays :func:`frame_value` reads, from a separable ``SurfaceFrame``."""
     height, width = surface.shape
@@ -317,8 +323,8 @@ def _frame_arrays(surface):
         to_world[0] = 1
         to_world[1:] = np.asarray(surface.normal_to_world, np.float32).reshape(-1)
     z = np.empty(surface.shape, np.float32)
-    _foreground_depth(_contiguous(surface.depth), _contiguous(surface.foreground, np.bool_), z)
-    return (z, _contiguous(surface.normal), tables[0], tables[1], tables[2], tables[3], camera,
+    _foreground_depth(_typed(surface.depth), _typed(surface.foreground, np.bool_), z)
+    return (z, _typed(surface.normal), tables[0], tables[1], tables[2], tables[3], camera,
             tuple(np.float32(value) for value in to_world))
 
 
@@ -342,7 +348,7 @@ def hatch_ink(intensity, drawable, *, spacing=7.0, angle=45.0, white_threshold=0
     if height == 0 or width == 0:
         return ink
     light = intensity(slice(0, height)) if callable(intensity) else srgb_decode(np.asarray(intensity, np.float32))
-    light, drawable = _contiguous(light), _contiguous(drawable, np.bool_)
+    light, drawable = _typed(light), _typed(drawable, np.bool_)
     tone_scale, tables, thresholds = reference.coverage_tables(
         float(white_threshold), float(cross_level_1), float(cross_level_2))
     tables, thresholds = np.stack(tables), np.array(thresholds, np.float32)
