@@ -2,6 +2,8 @@
 
 import pytest
 
+import toon_core  # noqa: F401  (first: it points Numba's kernel cache at its folder before anything imports Numba)
+
 
 @pytest.fixture
 def synthetic_still_life():

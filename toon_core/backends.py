@@ -24,6 +24,7 @@ on a machine compiles.
 from __future__ import annotations
 
 import functools
+import hashlib
 import importlib
 import os
 import threading
@@ -66,7 +67,7 @@ def backend() -> str:
 @functools.cache
 def numba_problem() -> str | None:
     """Why Numba cannot be used here (a sentence), or None when it can.  Imported once."""
-    os.environ.setdefault("NUMBA_CACHE_DIR", str(default_cache_folder()))
+    use_default_cache_folder()
     try:
         import numba  # noqa: F401
     except Exception as error:  # ImportError, or an LLVM clash raising something else
@@ -78,10 +79,31 @@ def numba_problem() -> str | None:
 
 
 def default_cache_folder() -> Path:
-    """Where compiled kernels are kept between runs: ``$XDG_CACHE_HOME/toon_core/numba``
-    (``~/.cache/...``; ``%LOCALAPPDATA%`` on Windows).  ``NUMBA_CACHE_DIR`` overrides it."""
+    """Where compiled kernels are kept between runs: ``$XDG_CACHE_HOME/toon_core/numba/<sources>``
+    (``~/.cache/...``; ``%LOCALAPPDATA%`` on Windows).  ``NUMBA_CACHE_DIR`` overrides it.
+
+    ``<sources>`` is a digest of the core's source files: Numba checks only the kernel's own
+    file before reusing its cache, while a kernel inlines helpers and constants from others."""
     base = os.environ.get("XDG_CACHE_HOME") or os.environ.get("LOCALAPPDATA")
-    return (Path(base) if base else Path.home() / ".cache") / "toon_core" / "numba"
+    return (Path(base) if base else Path.home() / ".cache") / "toon_core" / "numba" / sources_digest()
+
+
+def use_default_cache_folder() -> None:
+    """Point Numba's cache at :func:`default_cache_folder`, unless ``NUMBA_CACHE_DIR`` says otherwise.
+
+    Effective only before Numba is imported (it reads its settings once): :mod:`toon_core`
+    calls it on import."""
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(default_cache_folder()))
+
+
+def sources_digest() -> str:
+    """A short digest of the kernels' and styles' source files (what a compiled kernel depends on)."""
+    package = Path(__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted([*package.glob("kernels/*.py"), *package.glob("styles/*.py")]):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def set_threads(count: int | None) -> int:
@@ -148,3 +170,6 @@ def _compile_errors() -> tuple[type[BaseException], ...]:
     from numba.core.errors import NumbaError
 
     return (NumbaError,)
+
+
+use_default_cache_folder()
