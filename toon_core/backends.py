@@ -67,7 +67,7 @@ def backend() -> str:
 @functools.cache
 def numba_problem() -> str | None:
     """Why Numba cannot be used here (a sentence), or None when it can.  Imported once."""
-    use_default_cache_folder()
+    prepare_numba_environment()
     try:
         import numba  # noqa: F401
     except Exception as error:  # ImportError, or an LLVM clash raising something else
@@ -88,12 +88,16 @@ def default_cache_folder() -> Path:
     return (Path(base) if base else Path.home() / ".cache") / "toon_core" / "numba" / sources_digest()
 
 
-def use_default_cache_folder() -> None:
-    """Point Numba's cache at :func:`default_cache_folder`, unless ``NUMBA_CACHE_DIR`` says otherwise.
+def prepare_numba_environment() -> None:
+    """Numba's settings, unless the environment already says otherwise: the kernel cache in
+    :func:`default_cache_folder`, and OpenMP threads that sleep between kernels instead of
+    spinning (``OMP_WAIT_POLICY=PASSIVE``: spinning threads take the CPU from the NumPy work
+    between kernels and, in a batch, from Blender rendering the next frame).
 
     Effective only before Numba is imported (it reads its settings once): :mod:`toon_core`
     calls it on import."""
     os.environ.setdefault("NUMBA_CACHE_DIR", str(default_cache_folder()))
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
 def sources_digest() -> str:
@@ -172,4 +176,4 @@ def _compile_errors() -> tuple[type[BaseException], ...]:
     return (NumbaError,)
 
 
-use_default_cache_folder()
+prepare_numba_environment()
