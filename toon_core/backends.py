@@ -36,10 +36,11 @@ from .errors import ToonError, ToonWarning
 BACKEND_VARIABLE = "TOON_CORE_BACKEND"
 BACKENDS = ("numba", "numpy")
 
-_KERNEL_LOCK = threading.Lock()
+_KERNEL_LOCK = threading.RLock()
 """One kernel at a time per process: each kernel already uses every thread it is given, and
 Numba's default thread pool must not be entered from two Python threads at once (a batch
-stylizes one frame while Blender renders the next)."""
+stylizes one frame while Blender renders the next).  Re-entrant: a kernel's wrapper may call
+another compiled function (hatch's tone tables encode through the compiled sRGB)."""
 
 
 class KernelUnavailable(ToonError):

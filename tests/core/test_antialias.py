@@ -5,7 +5,7 @@ import pytest
 
 import toon_core
 from toon_core.colour import LUMINANCE_WEIGHTS
-from toon_core.styles.stylize import SharedWork
+from toon_core.styles.stylize import FrameWork
 from toon_core.synthetic import still_life
 
 from synthetic_passes import flat_passes
@@ -64,7 +64,7 @@ def half_plane(angle_degrees, size=120):
 
 
 def outer_coverage(passes, **params):
-    return SharedWork(passes).outer(toon_core.ToonParams(**params)).astype(np.float32)
+    return FrameWork(passes).outer(toon_core.ToonParams(**params)).astype(np.float32)
 
 
 @pytest.mark.parametrize("angle", [0, 10, 27, 45, 63, 80])

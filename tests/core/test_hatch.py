@@ -15,7 +15,7 @@ from toon_core.colour import srgb_decode, srgb_encode
 from toon_core.synthetic import sphere_on_floor, still_life
 from toon_core.styles import hatch
 from toon_core.styles.params import HatchParams
-from toon_core.styles.stylize import SharedWork
+from toon_core.styles.stylize import FrameWork
 
 from hatch_measures import dominant_period, off_lattice_share, stroke_directions as directions, stroke_spacing
 from synthetic_passes import grey_for_intensity
@@ -362,10 +362,10 @@ def test_strips_of_a_frame_continue_the_same_strokes():
 def test_the_light_made_a_block_of_rows_at_a_time_is_the_light_the_tone_encodes(scene, albedo_tone):
     passes = sphere_on_floor(320, 180, **scene)
     params = HatchParams(albedo_tone=albedo_tone)
-    shading = SharedWork(passes).shading(params)
+    shading = FrameWork(passes).shading(params)
     whole = shading.lit_luminance if albedo_tone else shading.light_level
     np.testing.assert_array_equal(srgb_encode(whole), hatch.tone(shading, albedo_tone=albedo_tone))
-    rows_of = hatch.lit_in_rows(SharedWork(passes).shading(params), albedo_tone=albedo_tone)
+    rows_of = hatch.lit_in_rows(FrameWork(passes).shading(params), albedo_tone=albedo_tone)
     blocks = [rows_of(slice(low, min(low + 7, passes.shape[0]))) for low in range(0, passes.shape[0], 7)]
     np.testing.assert_array_equal(np.concatenate(blocks), whole)
     assert whole.std() > 0.05  # a picture with tones, not a constant

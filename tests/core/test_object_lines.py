@@ -7,7 +7,7 @@ import pytest
 
 import toon_core
 from toon_core.styles import neighbours as nb
-from toon_core.styles.stylize import SharedWork
+from toon_core.styles.stylize import FrameWork
 from toon_core.synthetic import sphere_on_floor
 
 from synthetic_passes import flat_passes
@@ -28,7 +28,7 @@ def contact_pairs(passes):
 def share_on_outer_line(passes, ids, **params):
     """Fraction of the contact pairs with outer-line coverage of at least 0.5 on one of their pixels."""
     style = toon_core.ToonParams(inner_lines=False, **params)
-    cover = SharedWork(ids).outer(style).astype(np.float32)
+    cover = FrameWork(ids).outer(style).astype(np.float32)
     inked = total = 0
     for axis, contact in contact_pairs(passes):
         on = np.maximum(nb.first(cover, axis), nb.second(cover, axis)) >= 0.5

@@ -66,12 +66,12 @@ def _traced_both_ways(passes, **overrides):
     from toon_core.colour import planar
     from toon_core.styles import toon
     from toon_core.styles.sketch import colour_change_pairs, traced_changes
-    from toon_core.styles.stylize import SharedWork
+    from toon_core.styles.stylize import FrameWork
 
     params = toon_core.preset("sketch", **overrides)
     plain = params.replace(antialias=False, outer_lines=False, inner_lines=False)
-    found = traced_changes(SharedWork(passes), plain, threshold=params.threshold)
-    painted = colour_change_pairs(toon.paint(SharedWork(passes), plain, planar(passes.shape)),
+    found = traced_changes(FrameWork(passes), plain, threshold=params.threshold)
+    painted = colour_change_pairs(toon.paint(FrameWork(passes), plain, planar(passes.shape)),
                                   threshold=params.threshold)
     return found, painted
 

@@ -804,10 +804,7 @@ def strokes(work, params: HatchParams) -> np.ndarray:
 
 def draw(work, params: HatchParams, out: np.ndarray) -> None:
     """The hatch style into the (h, w, 4) canvas ``out``: strokes and lines in ink on paper."""
-    height = work.passes.shape[0]
-    kept = getattr(work, "kept_rows", None) or slice(0, height)
-    # the strokes once per frame on the whole foreground box (no halo, no partial blocks per strip)
-    ink = work.per_frame(("hatch strokes", params), lambda whole: strokes(whole, params))[kept]
+    ink = work.cached(("hatch strokes", params), lambda: strokes(work, params))
     layers = [work.lines(params)]
     if params.contours:
         layers.append(work.ink(pen_ink_pairs(
@@ -816,8 +813,8 @@ def draw(work, params: HatchParams, out: np.ndarray) -> None:
             curve=_PEN.curve,
         ), params))
     for number, layer in enumerate(layers):  # (the strokes are shared: the first union is a new array)
-        ink = np.maximum(ink, layer[kept], out=None if number == 0 else ink)
-    _paint(out[kept], ink, params)
+        ink = np.maximum(ink, layer, out=None if number == 0 else ink)
+    _paint(out, ink, params)
 
 
 PAINT_ROWS_PIXELS = 16384
@@ -860,14 +857,4 @@ def _paint(out: np.ndarray, ink: np.ndarray, params: HatchParams) -> None:
         out[low:high] = block
 
 
-def halo(params: HatchParams) -> int:
-    """Rows a strip needs beyond its own: none for the strokes and lines (computed once per frame on
-    the whole foreground box); the contours (the pen's pairs of the shading, per strip) look as far
-    as the shared work and two rows more."""
-    if params.contours:
-        from .stylize import shared_rows
-        return shared_rows(params) + 2
-    return 0
-
-
-register_style(HatchParams, draw=draw, halo=halo, kept_rows_only=True)
+register_style(HatchParams, draw=draw)

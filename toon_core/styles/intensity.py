@@ -77,18 +77,15 @@ class Shading:
         self.mode = mode
         self.light_smoothing = light_smoothing if mode == "scene" else 0
         emission = passes.emission
-        # most frames (or strips of them) emit nothing: then skip the emission's arithmetic
+        # most frames emit nothing: then skip the emission's arithmetic
         self.emission = emission if emission is not None and np.any(emission > 0) else None
         self._whole: tuple[Shading, slice] | None = None  # set by rows(): (the shading of all rows, ours)
         self.block_rows = block_rows  # the light is smoothed in blocks of this many rows (None: at once)
         self.candidates = candidates  # filled by the first smoothing of the light (smoothing.LineCandidates)
 
     def rows(self, rows: slice) -> "Shading":
-        """The same shading over ``rows`` only, its light smoothed over all of this shading's rows.
-
-        For styles that work pixel by pixel on the kept rows of a strip whose
-        other rows are there for the smoothing's neighbourhood.
-        """
+        """The same shading over ``rows`` only, its light smoothed over all of this shading's rows
+        (for work that reads a few rows around the ones it paints)."""
         if rows == slice(0, self.passes.shape[0]):
             return self
         part = object.__new__(Shading)
@@ -106,33 +103,12 @@ class Shading:
             return self.passes.albedo
         return self.passes.albedo + np.fmax(self.emission, np.float32(0))
 
-    def _reusing(self, name: str, compute) -> np.ndarray:
-        """An (h, W) float32 per-pixel result: ``compute(rows, out)`` fills ``out`` with its
-        ``rows`` (a slice of this shading's rows).  For a part of a shading, the rows it shares
-        with the previous part asked for ``name`` are taken from that part's result.
-
-        Strips of a frame are parts whose rows overlap (their halos) and come in order, so each
-        row is computed once.  Not under headlight shading (its camera normals come from a
-        matrix product, whose rounding may depend on the rows)."""
-        height, width = self.passes.shape
-        value = np.empty((height, width), np.float32)
-        if self._whole is None or self.mode == "headlight":
-            return compute(slice(0, height), value)
-        whole, rows = self._whole
-        start, stop, _ = rows.indices(whole.passes.shape[0])
-        last = whole.__dict__.setdefault("_last_rows", {}).get(name)
-        if last is not None and last[0] < start < last[1] < stop:
-            low, high, previous = last
-            value[:high - start] = previous[start - low:]
-            compute(slice(high - start, height), value[high - start:])
-        else:
-            compute(slice(0, height), value)
-        whole._last_rows[name] = (start, stop, value)
-        return value
-
     @cached_property
     def surface_luminance(self) -> np.ndarray:
-        return self._reusing("surface_luminance", lambda rows, out: luminance(self.surface[rows], out=out))
+        if self._whole is not None:
+            whole, rows = self._whole
+            return whole.surface_luminance[rows]
+        return luminance(self.surface)
 
     @cached_property
     def _diffuse_level(self) -> np.ndarray:
@@ -157,8 +133,7 @@ class Shading:
 
     @cached_property
     def lit_luminance(self) -> np.ndarray:
-        return self._reusing("lit_luminance", lambda rows, out: np.multiply(
-            self.surface_luminance[rows], self.light_level[rows], out=out))
+        return np.multiply(self.surface_luminance, self.light_level)
 
     def lit_luminance_in(self, rows: slice) -> np.ndarray:
         """``lit_luminance[rows]``, made for those rows alone unless it is already there (the same
@@ -173,7 +148,7 @@ class Shading:
 
     @cached_property
     def intensity(self) -> np.ndarray:
-        return self._reusing("intensity", lambda rows, out: srgb_encode(self.lit_luminance[rows], out=out))
+        return srgb_encode(self.lit_luminance)
 
     @cached_property
     def lit_colour(self) -> np.ndarray:

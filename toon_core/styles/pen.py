@@ -325,35 +325,27 @@ def draw(work, params: PenParams, out: np.ndarray) -> None:
     """The pen style into the (h, w, 4) canvas ``out``: hatching and lines, black on white."""
     intensity = work.shading(params).intensity
     drawable = work.passes.foreground
-    height = intensity.shape[0]
-    kept = work.kept_rows or slice(0, height)  # the halo's rows are read, not drawn
     if not params.antialias:  # the original's whole pixels
         hatching = work.ink(pen_ink_pairs(intensity, drawable, layers=params.layers,
                                           white_threshold=params.white_threshold,
                                           break_threshold=params.break_threshold, curve=params.curve), params)
-        compose.ink_on_paper(out[kept], compose.union(hatching[kept], work.lines(params)[kept]),
-                             transparent=params.transparent)
+        compose.ink_on_paper(out, compose.union(hatching, work.lines(params)), transparent=params.transparent)
         return
     level = drawable_level(intensity, drawable, layers=params.layers, curve=params.curve)
     outer = work.outer_pairs(params)
     steps, jumped = jumps(level, {axis: outer[axis][0] | outer[axis][1] for axis in nb.AXES})
-    # the band edges at jumps, over every row: their anti-aliasing looks along the line
+    # the band edges at jumps: their anti-aliasing looks along the line
     across = work.ink(jump_pairs(intensity, drawable, jumped, level, white_threshold=params.white_threshold),
                       params)
-    rows = slice(max(kept.start - 1, 0), min(kept.stop + 1, height))  # slopes read a row each side
-    pair_rows = slice(rows.start, rows.stop - 1)
-    contours = _contour_coverage(
-        level[rows], {0: steps[0][pair_rows], 1: steps[1][rows]}, {0: jumped[0][pair_rows], 1: jumped[1][rows]},
-        params.line_width, (intensity[rows] >= np.float32(params.white_threshold)) | ~drawable[rows],
+    ink = _contour_coverage(
+        level, steps, jumped, params.line_width, (intensity >= np.float32(params.white_threshold)) | ~drawable,
         first_line(params.white_threshold, layers=params.layers, curve=params.curve))
-    inside = slice(kept.start - rows.start, kept.stop - rows.start)
-    ink = contours[inside]  # our own array: unions in place
-    np.maximum(ink, across[kept], out=ink)
+    np.maximum(ink, across, out=ink)
     if params.outer_lines:
-        np.maximum(ink, work.outer(params)[kept], out=ink)
+        np.maximum(ink, work.outer(params), out=ink)
     if params.inner_lines:
-        np.maximum(ink, work.inner(params)[kept], out=ink)
-    compose.ink_on_paper(out[kept], ink, transparent=params.transparent)
+        np.maximum(ink, work.inner(params), out=ink)
+    compose.ink_on_paper(out, ink, transparent=params.transparent)
 
 
-register_style(PenParams, draw=draw, kept_rows_only=True)
+register_style(PenParams, draw=draw)

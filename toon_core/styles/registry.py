@@ -14,50 +14,27 @@ from typing import Any, Callable
 from ..errors import ParameterError
 
 
-def _no_extra_rows(params: Any) -> int:
-    return 0
-
-
 @dataclass(frozen=True)
 class StyleEntry:
-    """One style: how it draws, and how many rows beyond the shared work it reads.
+    """One style: how it draws.
 
     draw(work, params, out) : fills every pixel of ``out``, an (h, w, 4) float32
-        RGBA canvas over ``work.passes`` (see :mod:`toon_core.styles.stylize`).
-    neighbourhood(params) -> int : rows above and below an output row the style
-        reads *beyond* what the shared work (shading, lines) already accounts for;
-        0 for a style that only combines shared results pixel by pixel.
-    halo(params) -> int, optional : instead of ``neighbourhood``, the rows the
-        style's strips need in all, when that is fewer than the shared work's
-        rows plus ``neighbourhood`` (a style that combines the shading and the
-        lines pixel by pixel needs only the shading's rows: the lines are
-        computed on a window of their own).
-    kept_rows_only : the style writes the kept rows of ``out`` (``work.kept_rows``) and
-        nothing else, so its strips can be drawn straight into the picture.
+        RGBA canvas over ``work.passes``, the frame's foreground box (see
+        :mod:`toon_core.styles.stylize`).
     """
 
     params_type: type
     draw: Callable[[Any, Any, Any], None]
-    neighbourhood: Callable[[Any], int] = _no_extra_rows
-    halo: Callable[[Any], int] | None = None
-    kept_rows_only: bool = False
 
 
 _STYLES: dict[type, StyleEntry] = {}
 
 
-def register_style(
-    params_type: type,
-    *,
-    draw: Callable[[Any, Any, Any], None],
-    neighbourhood: Callable[[Any], int] = _no_extra_rows,
-    halo: Callable[[Any], int] | None = None,
-    kept_rows_only: bool = False,
-) -> StyleEntry:
+def register_style(params_type: type, *, draw: Callable[[Any, Any, Any], None]) -> StyleEntry:
     """Declare the style drawn for ``params_type`` (a StyleParams subclass); once per type."""
     if params_type in _STYLES:
         raise ValueError(f"a style is already registered for {params_type.__name__}")
-    entry = StyleEntry(params_type, draw, neighbourhood, halo, kept_rows_only)
+    entry = StyleEntry(params_type, draw)
     _STYLES[params_type] = entry
     return entry
 

@@ -167,7 +167,7 @@ def draw(work, params: SketchParams, out: np.ndarray) -> None:
         ink = work.ink(colour_change_pairs(traced, threshold=params.threshold), params)
     else:
         # derived parameters, made once per frame (validating a dataclass costs a fraction of a ms)
-        frame = work.line_work
+        frame = work
         plain = frame.cached(("sketch plain", params), lambda: params.replace(
             antialias=False, outer_lines=False, inner_lines=False))
         changes = traced_changes(work, plain, threshold=params.threshold)
@@ -180,14 +180,9 @@ def draw(work, params: SketchParams, out: np.ndarray) -> None:
         stroke = frame.cached(("sketch stroke", params), lambda: params.replace(
             line_width=min(2 * params.line_width, 32)))
         if params.outer_lines or params.inner_lines:
-            kept = work.kept_rows or slice(None)
-            compose.ink_on_paper(out[kept], compose.union(ink[kept], work.lines(stroke)[kept]),
-                                 transparent=params.transparent)
+            compose.ink_on_paper(out, compose.union(ink, work.lines(stroke)), transparent=params.transparent)
             return
-    kept = work.kept_rows or slice(None)
-    compose.ink_on_paper(out[kept], ink[kept], transparent=params.transparent)
+    compose.ink_on_paper(out, ink, transparent=params.transparent)
 
 
-# beyond its ink's lines: the traced bands' cleanup votes (and a row more), and the traced picture's pairs
-register_style(SketchParams, draw=draw, neighbourhood=lambda params: params.band_cleanup + 1 + 2,
-               kept_rows_only=True)
+register_style(SketchParams, draw=draw)

@@ -234,23 +234,11 @@ def paint(work, params: ToonParams, out: np.ndarray, *, rows: slice | None = Non
     return out
 
 
-def painted_rows(work) -> slice:
-    """The rows of a strip a pixel-by-pixel style must paint: the kept ones and one more each side
-    (a partly covered background pixel takes its colour from a foreground neighbour)."""
-    height = work.passes.shape[0]
-    kept = work.kept_rows or slice(0, height)
-    return slice(max(kept.start - 1, 0), min(kept.stop + 1, height))
-
-
 def draw(work, params: ToonParams, out: np.ndarray) -> None:
-    """The toon style into the (h, w, 4) canvas ``out`` (the kept rows of a strip; others unfinished)."""
-    rows = painted_rows(work)
-    paint(work, params, out[..., :3], rows=rows)
-    compose.toon_alpha(out[rows], fill=work.fill(params)[rows], outer=work.outer(params)[rows],
-                       inner=work.inner(params)[rows], transparent=params.transparent)
+    """The toon style into the (h, w, 4) canvas ``out``."""
+    paint(work, params, out[..., :3])
+    compose.toon_alpha(out, fill=work.fill(params), outer=work.outer(params), inner=work.inner(params),
+                       transparent=params.transparent)
 
 
-# The toon combines the shading and the lines pixel by pixel; its strips read rows beyond their own only
-# for the band cleanup's votes, the band edges' gradients and partly covered background pixels, which take
-# a neighbour's colour (the shading and the lines are computed on the whole foreground box).
-register_style(ToonParams, draw=draw, halo=lambda params: params.band_cleanup + 3)
+register_style(ToonParams, draw=draw)
