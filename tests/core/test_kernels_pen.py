@@ -6,7 +6,7 @@ import pytest
 from toon_core import PenParams
 from toon_core.backends import BACKEND_VARIABLE
 from toon_core.styles import pen
-from toon_core.styles.stylize import SharedWork
+from toon_core.styles.stylize import FrameWork
 from toon_core.synthetic import sphere_on_floor, still_life
 
 pytest.importorskip("numba")
@@ -14,7 +14,7 @@ pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the referen
 
 
 def _shaded(passes):
-    intensity = SharedWork(passes).shading(PenParams()).intensity
+    intensity = FrameWork(passes).shading(PenParams()).intensity
     return np.ascontiguousarray(intensity), passes.foreground
 
 

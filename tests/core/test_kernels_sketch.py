@@ -8,7 +8,7 @@ from toon_core import SketchParams
 from toon_core.backends import BACKEND_VARIABLE
 from toon_core.colour import planar
 from toon_core.styles import sketch, toon
-from toon_core.styles.stylize import SharedWork
+from toon_core.styles.stylize import FrameWork
 from toon_core.synthetic import sphere_on_floor, still_life
 
 pytest.importorskip("numba")
@@ -27,7 +27,7 @@ FRAMES = list(_frames())
 
 def _plain_toon(passes):
     """(painted plain toon, its bands, foreground, surface) of a frame."""
-    work = SharedWork(passes)
+    work = FrameWork(passes)
     shading = work.shading(PLAIN)
     bands = toon.toon_bands(shading, layers=PLAIN.layers, band_source="light", cleanup=PLAIN.band_cleanup)
     return toon.paint(work, PLAIN, planar(passes.shape)), bands, passes.foreground, shading.surface

@@ -7,7 +7,7 @@ import pytest
 
 import toon_core
 from toon_core.styles import neighbours as nb
-from toon_core.styles.stylize import SharedWork
+from toon_core.styles.stylize import FrameWork
 from toon_core.synthetic import sphere_on_floor
 
 from synthetic_passes import flat_passes
@@ -28,7 +28,7 @@ def contact_pairs(passes):
 def share_on_outer_line(passes, ids, **params):
     """Fraction of the contact pairs with outer-line coverage of at least 0.5 on one of their pixels."""
     style = toon_core.ToonParams(inner_lines=False, **params)
-    cover = SharedWork(ids).outer(style).astype(np.float32)
+    cover = FrameWork(ids).outer(style).astype(np.float32)
     inked = total = 0
     for axis, contact in contact_pairs(passes):
         on = np.maximum(nb.first(cover, axis), nb.second(cover, axis)) >= 0.5
@@ -87,12 +87,12 @@ def two_touching_cards(index_left=1.0, index_right=2.0):
 def test_object_index_passes_draw_the_contact_as_the_exr_path_does(tmp_path, antialias):
     passes = two_touching_cards()
     style = toon_core.ToonParams(inner_lines=False, antialias=antialias)
-    cover = SharedWork(passes).outer(style).astype(np.float32)
+    cover = FrameWork(passes).outer(style).astype(np.float32)
     assert (cover[3:9, 9:11].max(axis=1) >= 0.5).all(), "a line between the two objects"
     assert not cover[3:9, 4:7].any()  # none inside a card
     read = toon_core.read_passes(toon_core.write_passes(tmp_path / "cards.exr", passes))
     assert np.array_equal(read.object_id, passes.object_id)
-    assert np.array_equal(SharedWork(read).outer(style).astype(np.float32), cover)
+    assert np.array_equal(FrameWork(read).outer(style).astype(np.float32), cover)
     for name in ("toon", "debug"):
         assert np.array_equal(toon_core.stylize(passes, name, antialias=antialias),
                               toon_core.stylize(read, name, antialias=antialias))
@@ -102,6 +102,6 @@ def test_an_object_index_of_zeros_is_no_identity():
     passes = two_touching_cards(0.0, 0.0)
     assert passes.object_id is None
     style = toon_core.ToonParams(inner_lines=False, antialias=False)
-    assert not SharedWork(passes).outer(style)[3:9, 9:11].any()
+    assert not FrameWork(passes).outer(style)[3:9, 9:11].any()
     given = dataclasses.replace(passes, object_id=np.ones((12, 20), np.float32))
     assert np.array_equal(given.object_id, np.ones((12, 20)))  # an object_id given wins over the index

@@ -216,16 +216,12 @@ def contours(work, params: HatchParams) -> np.ndarray:
 
 
 def draw(work, params: HatchParams, out: np.ndarray) -> None:
-    """The hatch style into the (h, w, 4) canvas ``out``: strokes and lines in ink on paper.
-
-    The strokes and the contours are computed once per frame on the whole foreground box
-    (no halo, no partial blocks per strip), the lines are the shared work's."""
-    height = work.passes.shape[0]
-    kept = getattr(work, "kept_rows", None) or slice(0, height)
-    layers = [work.per_frame(("hatch strokes", params), lambda whole: strokes(whole, params)), work.lines(params)]
+    """The hatch style into the (h, w, 4) canvas ``out``: strokes and lines in ink on paper
+    (the strokes and the contours cached for the frame: a style of the same parameters shares them)."""
+    layers = [work.cached(("hatch strokes", params), lambda: strokes(work, params)), work.lines(params)]
     if params.contours:
-        layers.append(work.per_frame(("hatch contours", params), lambda whole: contours(whole, params)))
-    paint(out[kept], [layer[kept] for layer in layers], params)
+        layers.append(work.cached(("hatch contours", params), lambda: contours(work, params)))
+    paint(out, layers, params)
 
 
 PAINT_ROWS_PIXELS = 16384
@@ -286,6 +282,4 @@ def _paint(out: np.ndarray, ink: np.ndarray, params: HatchParams) -> None:
         out[low:high] = block
 
 
-# Strips need no rows beyond their own: the strokes and contours are computed once per frame on the
-# whole foreground box, the lines are the shared work's (computed on a window of their own).
-register_style(HatchParams, draw=draw, halo=lambda params: 0, kept_rows_only=True)
+register_style(HatchParams, draw=draw)
