@@ -91,6 +91,7 @@ def test_long_temporary_names_are_still_swept_when_stale(tmp_path):
     subprocess.run([sys.executable, "-c", script, str(target)], timeout=60)
     left = [p for p in tmp_path.iterdir()]
     assert len(left) == 1 and is_partial(left[0]) and len(os.fsencode(left[0].name)) <= 255
+    os.utime(left[0], (1e9, 1e9))  # stale by age too: the dead writer's pid may already be someone else's
     with atomic_path(target) as temporary:
         temporary.write_bytes(b"whole")
     assert sorted(tmp_path.iterdir()) == [target]
