@@ -8,7 +8,27 @@ disabled.
 """
 
 
+def _numba_cache_in_the_extensions_folder() -> None:
+    """Compiled kernels cached in this extension's user folder (``numba_cache``), unless
+    ``NUMBA_CACHE_DIR`` is set already; before the core imports Numba (lazily, on first use).
+
+    Outside an extension (imported as ``blender_addon``) the core's default cache stays.
+    """
+    import os
+
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    try:
+        import bpy
+
+        folder = bpy.utils.extension_path_user(__package__, path="numba_cache", create=True)
+    except (ValueError, AttributeError, OSError):  # not an extension, or Blender before 4.2
+        return
+    os.environ["NUMBA_CACHE_DIR"] = folder
+
+
 def register():
+    _numba_cache_in_the_extensions_folder()
     from . import handlers, operators, panel, pipeline, properties
 
     # Enabling twice is harmless: each module clears what it added before adding it again.

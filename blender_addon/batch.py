@@ -448,7 +448,7 @@ def run(options, *, blender_form: bool, terminal: Terminal) -> int:
                 f"batch_render: {Path(blend).name} scene {scene.name!r}, {len(frames)} frame(s), "
                 f"{width}x{height}, {scene.render.engine}, {options.samples} samples"
                 f"{' denoised' if options.denoise else ''}"
-                f"{', light denoised' if options.denoise_light else ''}"
+                f"{', light denoised' if RenderSettings.from_options(options).denoise_light else ''}"
                 f"{f', supersampled {options.supersample}x' if options.supersample > 1 else ''}"
                 f", styles {', '.join(styles)}"
                 + (f", on {options.scheduler}" if options.scheduler else "")
@@ -516,6 +516,12 @@ def _remove_own_partials(folders, work_dir: Path) -> None:
     shutil.rmtree(work_dir, ignore_errors=True)
 
 
+def styles_use_scene_light(params) -> bool:
+    """True if any of the styles' parameters shades with the scene's light passes (shading
+    ``auto`` or ``scene``); headlight and flat shading never read them, so denoising them is waste."""
+    return any(getattr(p, "shading", "auto") in ("auto", "scene") for p in params)
+
+
 @dataclass(frozen=True)
 class RenderSettings:
     """What :func:`render_passes.render_frame_passes` is asked for each frame."""
@@ -528,7 +534,9 @@ class RenderSettings:
 
     @classmethod
     def from_options(cls, options, view_layer=None) -> "RenderSettings":
-        return cls(samples=options.samples, denoise=options.denoise, denoise_light=options.denoise_light,
+        """The options' settings; the light is denoised only if some style shades with it."""
+        denoise_light = options.denoise_light and styles_use_scene_light(options.style_params.values())
+        return cls(samples=options.samples, denoise=options.denoise, denoise_light=denoise_light,
                    supersample=options.supersample,
                    view_layer=view_layer.name if view_layer is not None else options.view_layer)
 

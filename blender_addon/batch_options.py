@@ -118,8 +118,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     render.add_argument(
         "--supersample", type=positive_int, default=1, metavar="N",
-        help="render the passes at N times the resolution with samples/N^2 (about the same "
-        "render cost) and filter the styles down to the output size (default: 1)",
+        help="render the passes at N times the resolution with samples/N^2 and filter the styles "
+        "down to the output size (default: 1). Not free: the light denoising and the styles work "
+        "on N^2 the pixels; measured at N=2 (960x540): render 1.2x, render with the light "
+        "denoised 1.5x, stylizing 2.5-9x the CPU time of N=1",
     )
     size = render.add_mutually_exclusive_group()
     size.add_argument(

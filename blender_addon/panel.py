@@ -39,6 +39,27 @@ class TOON_PT_render(bpy.types.Panel):
         restylize.operator("toon.restylize", icon="FILE_REFRESH")
         layout.prop(settings, "save_result")
         layout.prop(settings, "stylize_animation")
+        kernels, why = kernels_in_use()
+        row = layout.row()
+        row.label(text=f"Kernels: {kernels}", icon="CHECKMARK" if why is None else "INFO")
+        if why is not None:
+            layout.label(text=why)
+
+
+def kernels_in_use() -> tuple[str, str | None]:
+    """What the panel says about the backend: ("compiled (Numba)", None) or ("NumPy", why).
+
+    ``toon_core.backend()`` imports Numba the first time (once per session).
+    """
+    import os
+
+    from toon_core import backends
+
+    if toon_core.backend() == "numba":
+        return "compiled (Numba)", None
+    if os.environ.get(backends.BACKEND_VARIABLE, "").strip().lower() == "numpy":
+        return "NumPy", f"{backends.BACKEND_VARIABLE}=numpy"
+    return "NumPy", backends.numba_problem() or "the compiled kernels are off"
 
 
 classes = (TOON_PT_render,)

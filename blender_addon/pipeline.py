@@ -7,12 +7,15 @@ when Blender quits), and its path is stored on the scene (``scene.toon.last_pass
 A saved .blend reopened in a new session points to a file that is gone, so
 Restylize asks for a render instead of showing a stale one.
 
-Decoding a 1080p passes EXR takes about as long as stylizing it, so the decoded
-``toon_core.Passes`` of the last file read are kept in a :class:`PassesCache`.
-The cache belongs to the WindowManager type (an attribute set by
-:func:`register`, deleted by :func:`unregister`): it lives as long as the
-extension is enabled, is never written to a .blend, and is keyed by the file's
-path, inode, size and modification time, so a new render is always read afresh.
+The decoded ``toon_core.Passes`` of the last frame are kept in memory in a
+:class:`PassesCache` between Restylize clicks and parameter changes: each of
+them stylizes without reading the EXR again.  The cache belongs to the
+WindowManager type (an attribute set by :func:`register`, deleted by
+:func:`unregister`): it lives as long as the extension is enabled, is never
+written to a .blend, and is keyed by the file's path, inode, size and
+modification time, so passes that another render or another frame replaced
+are read afresh; a new Render Stylized also drops the old frame's passes
+before rendering (a 1080p frame's are ~250 MB).
 """
 
 from __future__ import annotations
@@ -66,6 +69,7 @@ def render_passes_of(scene, view_layer) -> Path:
     """
     settings = scene.toon
     scratch = _session_file(scene, "rendering")
+    _cache_forget()  # the frame being replaced: its memory back before the render needs it
     render_passes.render_frame_passes(
         scene, scratch, view_layer=view_layer,
         denoise_light=settings.denoise_light, supersample=settings.supersample,
@@ -83,6 +87,11 @@ class PassesCache:
     def __init__(self) -> None:
         self._key = None
         self._passes = None
+        self.reads = 0  # files decoded so far (what the tests count)
+
+    def forget(self) -> None:
+        """Drop the passes held (a new render replaces them)."""
+        self._key, self._passes = None, None
 
     def read(self, path) -> toon_core.Passes:
         stat = os.stat(path)
@@ -91,7 +100,14 @@ class PassesCache:
             self._key, self._passes = None, None  # never keep stale passes after a failed read
             self._passes = toon_core.read_passes(path)
             self._key = key
+            self.reads += 1
         return self._passes
+
+
+def _cache_forget() -> None:
+    cache = getattr(bpy.types.WindowManager, CACHE_ATTRIBUTE, None)
+    if cache is not None:
+        cache.forget()
 
 
 def read_passes(path) -> toon_core.Passes:

@@ -89,8 +89,10 @@ def _settings_group(param_groups: dict[str, type]) -> type:
         "supersample": IntProperty(
             name="Supersample",
             description="Render the passes at this many times the resolution (with the samples "
-                        "divided by its square, so the render costs about the same), stylize with "
-                        "line widths scaled to match and filter down to the output size",
+                        "divided by its square), stylize with line widths scaled to match and filter "
+                        "down to the output size. At 2 the render with the light denoised costs about "
+                        "1.5x and stylizing several times as much: denoising and styles work on 4x "
+                        "the pixels",
             default=1,
             min=1,
             max=render_passes.MAX_SUPERSAMPLE,

@@ -276,8 +276,10 @@ def temporary_pass_settings(
     write nothing); ``samples`` render samples if given (Cycles ``samples``,
     EEVEE ``taa_render_samples``); Cycles denoising only if ``denoise``.
     ``supersample`` N > 1 multiplies the resolution by N and divides the
-    samples (given or the scene's) by N squared, at least 1, so the render
-    costs about the same.  On exit, also on an exception, the passes that
+    samples (given or the scene's) by N squared, at least 1: the path tracing
+    costs about the same, the rest of the frame (denoising, saving, the
+    styles) works on N squared the pixels (measured at N = 2, 960x540: the
+    render 1.2x the CPU time, with the light denoised 1.5x).  On exit, also on an exception, the passes that
     were off, the view layers' Use for Rendering, the film, the output
     format, path, depth, codec and colour mode, the resolution, the
     sequencer and compositor, the samples and denoising are as the user had

@@ -1,21 +1,24 @@
 #!/usr/bin/env python3
-"""How much do our styles add to a batch render?  Seconds per frame, four ways.
+"""How much do our styles and the light denoising add to a batch render?  Seconds per frame, five ways.
 
     python scripts/bench_batch.py [--frames 1-4] [--rounds 2] [--resolution 960 540]
 
 renders frames of ``blend_files/turntable.blend`` through ``bpy`` with the
 batch defaults (its samples, no Cycles denoising, the light passes denoised):
 
-1. passes only: ``render_passes.render_frame_passes`` per frame, nothing else;
-2. all four styles: the batch command (``blender_addon.batch``, what
-   ``scripts/batch_render.py`` runs) with ``--style toon,debug,sketch,pen``
-   (stylizing overlapped with the next render, the default);
-3. the same with ``--serial`` (stylize, then render the next frame);
-4. Freestyle lines instead of ours: the same passes render with Blender's
+1. passes only: ``render_passes.render_frame_passes`` per frame with nothing
+   else (no light denoising): what rendering the passes costs;
+2. passes with the light denoised (the batch default, inside the render):
+   also prints the denoising's own seconds per frame;
+3. every style: the batch command (``blender_addon.batch``, what
+   ``scripts/batch_render.py`` runs) with ``--style`` all of them and the
+   default look (stylizing overlapped with the next render, the default);
+4. the same with ``--serial`` (stylize, then render the next frame);
+5. Freestyle lines instead of ours: the same passes render with Blender's
    Freestyle line rendering switched on;
 
 and prints seconds per frame for each and the overhead of each over the
-passes alone.  The target: all four styles add at most 15 %.
+passes alone.  The target: every style with the defaults adds at most 15 %.
 """
 
 from __future__ import annotations
@@ -89,8 +92,13 @@ def _open(resolution):
     return scene
 
 
-def passes_only(frames, resolution, samples, work: Path, *, freestyle: bool = False) -> float:
-    """Seconds per frame for render_frame_passes alone (optionally with Freestyle on)."""
+DENOISE_SECONDS: list[float] = []
+"""The light denoising's seconds of every frame rendered with it (``PassesPath.denoise_seconds``)."""
+
+
+def passes_only(frames, resolution, samples, work: Path, *, freestyle: bool = False,
+                denoise_light: bool = False) -> float:
+    """Seconds per frame for render_frame_passes alone (optionally with Freestyle on, or the light denoised)."""
     import bpy
     from blender_addon import render_passes
 
@@ -110,15 +118,24 @@ def passes_only(frames, resolution, samples, work: Path, *, freestyle: bool = Fa
     clock = _Clock()
     for frame in frames:
         with _blender_quiet():
-            render_passes.render_frame_passes(scene, work / f"passes_{frame:04d}.exr", frame=frame, samples=samples)
+            written = render_passes.render_frame_passes(scene, work / f"passes_{frame:04d}.exr", frame=frame,
+                                                        samples=samples, denoise_light=denoise_light)
+        if denoise_light:
+            DENOISE_SECONDS.append(written.denoise_seconds)
     return clock.per_frame(len(frames))
 
 
+def every_style() -> list[str]:
+    import toon_core
+
+    return list(toon_core.PRESETS)
+
+
 def with_styles(frames, resolution, samples, work: Path, *, serial: bool) -> float:
-    """Seconds per frame for the whole batch script, all four styles."""
+    """Seconds per frame for the whole batch script, every style with the defaults."""
     _open(resolution)
     argv = [
-        "batch_render.py", str(SCENE), "--style", "toon,debug,sketch,pen",
+        "batch_render.py", str(SCENE), "--style", ",".join(every_style()),
         "--frames", ",".join(map(str, frames)), "--samples", str(samples),
         "--resolution", *map(str, resolution), "-o", str(work / "bench_####_{style}.png"),
     ] + (["--serial"] if serial else [])
@@ -132,10 +149,10 @@ def with_styles(frames, resolution, samples, work: Path, *, serial: bool) -> flo
 
 
 def stylize_only(exr: Path, repeats: int = 3) -> float:
-    """Seconds to read one frame's passes and make all four styles, no render running."""
+    """Seconds to read one frame's passes and make every style, no render running."""
     import toon_core
 
-    params = {name: toon_core.preset(name) for name in ("toon", "debug", "sketch", "pen")}
+    params = {name: toon_core.preset(name) for name in every_style()}
     best = float("inf")
     for _ in range(repeats):
         started = time.perf_counter()
@@ -156,12 +173,15 @@ def main(argv=None) -> int:
     frames = parse_frames(args.frames)
     resolution = tuple(args.resolution)
     print(f"bench_batch: {SCENE.name}, frames {args.frames} ({len(frames)}), "
-          f"{resolution[0]}x{resolution[1]}, {args.samples} samples, light passes denoised (the default), "
+          f"{resolution[0]}x{resolution[1]}, {args.samples} samples, "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}", flush=True)
+    styles = f"all {len(every_style())} styles"
     modes = {
         "passes only": lambda work: passes_only(frames, resolution, args.samples, work),
-        "all four styles (overlapped)": lambda work: with_styles(frames, resolution, args.samples, work, serial=False),
-        "all four styles (--serial)": lambda work: with_styles(frames, resolution, args.samples, work, serial=True),
+        "passes, light denoised": lambda work: passes_only(frames, resolution, args.samples, work,
+                                                           denoise_light=True),
+        f"{styles} (overlapped)": lambda work: with_styles(frames, resolution, args.samples, work, serial=False),
+        f"{styles} (--serial)": lambda work: with_styles(frames, resolution, args.samples, work, serial=True),
     }
     if not args.no_freestyle:
         modes["Freestyle lines instead"] = lambda work: passes_only(
@@ -182,19 +202,25 @@ def main(argv=None) -> int:
     base_wall = statistics.median(w for w, _ in results["passes only"])
     base_cpu = statistics.median(c for _, c in results["passes only"])
     print(f"\n{'median of ' + str(args.rounds) + ' round(s)':30s}{'s/frame':>9s}{'overhead':>10s}{'CPU s/frame':>13s}{'overhead':>10s}")
-    overheads = {}
+    overheads, cpu_overheads = {}, {}
     for name, values in results.items():
         wall = statistics.median(w for w, _ in values)
         cpu = statistics.median(c for _, c in values)
         overheads[name] = 100 * (wall / base_wall - 1)
+        cpu_overheads[name] = 100 * (cpu / base_cpu - 1)
         cells = ("", "") if name == "passes only" else (
             f"{overheads[name]:+8.1f} %", f"{100 * (cpu / base_cpu - 1):+8.1f} %")
         print(f"{name:30s}{wall:9.2f}{cells[0]:>10s}{cpu:13.2f}{cells[1]:>10s}")
     print(f"(load average now {os.getloadavg()[0]:.1f}: other work on the machine makes wall-clock figures noisy)")
-    print(f"(stylizing one frame alone, all four styles, read + stylize, no render running: {single:.2f} s)")
-    overhead = overheads["all four styles (overlapped)"]
+    print(f"(stylizing one frame alone, {styles}, read + stylize, no render running: {single:.2f} s)")
+    if DENOISE_SECONDS:
+        print(f"light denoising inside the render: {statistics.median(DENOISE_SECONDS):.2f} s a frame "
+              f"(median of {len(DENOISE_SECONDS)}; OpenImageDenoise in the render's compositor + merging it into the file)")
+    overhead = overheads[f"{styles} (overlapped)"]
     verdict = "within" if overhead <= TARGET_OVERHEAD else "OVER"
-    print(f"all four styles add {overhead:.1f} % to the passes alone: {verdict} the {TARGET_OVERHEAD:.0f} % target")
+    print(f"batch with defaults ({styles}, light denoised) adds {overhead:.1f} % wall clock "
+          f"({cpu_overheads[f'{styles} (overlapped)']:.1f} % CPU) to the passes alone: "
+          f"{verdict} the {TARGET_OVERHEAD:.0f} % target (wall clock; on a loaded machine read the CPU figure)")
     return 0 if overhead <= TARGET_OVERHEAD else 1
 
 if __name__ == "__main__":

@@ -521,6 +521,31 @@ def test_restylize_of_a_1080p_frame_reuses_its_passes(extension, renders):
     print(f"Restylize 1920x1080: {min(times) * 1000:.0f} ms (best of {len(times)})")
 
 
+def test_restylize_keeps_the_frames_passes_in_memory_until_a_render_replaces_them(extension, renders):
+    pipeline = importlib.import_module(f"{MODULE}.pipeline")
+    cache = getattr(bpy.types.WindowManager, pipeline.CACHE_ATTRIBUTE)
+    scene = tiny_scene()
+    assert bpy.ops.toon.render_stylized() == {"FINISHED"}
+    reads = cache.reads
+    for width in (2, 3):
+        scene.toon.params_toon.line_width = width  # a live parameter change
+        assert bpy.ops.toon.restylize() == {"FINISHED"}
+    scene.toon.style = "pen"
+    assert cache.reads == reads  # clicks and parameter changes: no EXR read again
+    assert bpy.ops.toon.render_stylized() == {"FINISHED"}  # a new render replaces them
+    assert cache.reads == reads + 1
+    assert bpy.ops.toon.restylize() == {"FINISHED"}
+    assert cache.reads == reads + 1
+    # Passes replaced behind its back (another frame's file in the same place): read afresh.
+    path = Path(scene.toon.last_passes)
+    replacement = path.with_name("other_frame.exr")
+    replacement.write_bytes(path.read_bytes())
+    os.replace(replacement, path)
+    assert bpy.ops.toon.restylize() == {"FINISHED"}
+    assert cache.reads == reads + 2
+    assert len(renders) == 2
+
+
 # --------------------------------------------------------------------------
 # Animation renders
 
