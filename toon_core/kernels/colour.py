@@ -87,7 +87,7 @@ def luminance(rgb: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     target = grid(out)
     direct = out.dtype == np.float32 and np.may_share_memory(target, out)
     result = target if direct else np.empty(target.shape, np.float32)
-    luminance_rows(np.ascontiguousarray(grid(rgb, 1)), result)
+    luminance_rows(grid(rgb, 1), result)  # any strides: a copy of a view costs more than reading it
     if not direct:
         out[...] = result.reshape(out.shape)
     return out

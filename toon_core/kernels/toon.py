@@ -115,11 +115,11 @@ def band_colour(base, bands, *, layers, scale, base_luminance=None, level=None, 
             bands = np.where(bands < 0, bands + layers, bands)  # counted from the end
     if out is None:
         out = planar(bands.shape)
-    base_rows = np.ascontiguousarray(grid(np.asarray(base), 1), dtype=np.float32)
+    base_rows = grid(np.asarray(base, dtype=np.float32), 1)  # any strides: a copy of a view costs more than reading it
     band_rows = np.ascontiguousarray(grid(bands))
     if band_rows.dtype.kind not in "iu":
         band_rows = band_rows.astype(np.intp)
-    level_rows = np.ascontiguousarray(grid(np.asarray(level)), dtype=np.float32) if by_level else _NO_IMAGE
+    level_rows = grid(np.asarray(level, dtype=np.float32)) if by_level else _NO_IMAGE
     by_intensity = scale == "intensity"
     lum_rows = _NO_IMAGE
     if by_intensity:
@@ -127,7 +127,7 @@ def band_colour(base, bands, *, layers, scale, base_luminance=None, level=None, 
             lum_rows = np.empty(band_rows.shape, np.float32)
             luminance_rows(base_rows, lum_rows)
         else:
-            lum_rows = np.ascontiguousarray(grid(np.asarray(base_luminance)), dtype=np.float32)
+            lum_rows = grid(np.asarray(base_luminance, dtype=np.float32))
     target = grid(out, 1)
     direct = out.dtype == np.float32 and np.may_share_memory(target, out)
     painted = target if direct else np.empty(band_rows.shape + (3,), np.float32)
