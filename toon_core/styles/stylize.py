@@ -80,34 +80,56 @@ def stylize_many(passes: Passes, styles: Mapping[str, str | StyleParams]) -> dic
 
     What several styles need (shading, line pairs and coverages, the fill) is computed
     once, on the foreground's bounding box; outside it every picture is background.
+    (:class:`FramePictures` draws them one at a time, for callers that write each
+    before asking for the next.)
     """
-    if not isinstance(styles, Mapping) or not styles:
-        raise ParameterError(
-            f"stylize_many needs a non-empty mapping of names to styles, e.g. {{'toon': 'toon', "
-            f"'lines': ToonParams(layers=3)}}, got {styles!r}"
-        )
-    resolved = {name: _params(style, {}) for name, style in styles.items()}
-    warn_if_uncoloured(passes)  # black materials: say why, once per call
-    height, width = passes.shape
-    widest = max((p.line_width for p in resolved.values()), default=1)
-    box = foreground_box(passes.foreground, 1 + widest)
-    work = None
-    if box is not None:
-        work = FrameWork(passes.crop(*box))
-        work.line_plan = LinePlan.of(resolved.values())
-    canvases = {}
-    for name, params in resolved.items():
-        canvas = np.empty((height, width, 4), np.float32)
+    frame = FramePictures(passes, styles)
+    return {name: frame.picture(name) for name in frame.names}
+
+
+class FramePictures:
+    """The pictures of one frame in several styles, drawn one at a time over shared work.
+
+    ``FramePictures(passes, {name: style})`` checks the styles and plans the work;
+    ``picture(name)`` draws one (H, W, 4) float32 RGBA picture.  The frame's shared products
+    (:class:`FrameWork`) are kept between pictures, the pictures are not: a caller that
+    writes each picture before drawing the next holds one canvas at a time, and one style
+    failing leaves the others to be drawn.
+    """
+
+    def __init__(self, passes: Passes, styles: Mapping[str, str | StyleParams]):
+        if not isinstance(styles, Mapping) or not styles:
+            raise ParameterError(
+                f"stylize_many needs a non-empty mapping of names to styles, e.g. {{'toon': 'toon', "
+                f"'lines': ToonParams(layers=3)}}, got {styles!r}"
+            )
+        self.passes = passes
+        self.styles = {name: _params(style, {}) for name, style in styles.items()}
+        warn_if_uncoloured(passes)  # black materials: say why, once per frame
+        widest = max(p.line_width for p in self.styles.values())
+        self.box = foreground_box(passes.foreground, 1 + widest)
+        self.work = None
+        if self.box is not None:
+            self.work = FrameWork(passes.crop(*self.box))
+            self.work.line_plan = LinePlan.of(self.styles.values())
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.styles)
+
+    def picture(self, name: str) -> np.ndarray:
+        """The (H, W, 4) float32 RGBA picture of style ``name``."""
+        params = self.styles[name]
+        canvas = np.empty((*self.passes.shape, 4), np.float32)
         background = (0, 0, 0, 0) if params.transparent else (*getattr(params, "paper_colour", (1, 1, 1)), 1)
-        if box is None:
+        if self.box is None:
             canvas[...] = background
-        else:
-            rows, cols = box
-            canvas[: rows.start] = canvas[rows.stop:] = background
-            canvas[rows, : cols.start] = canvas[rows, cols.stop:] = background
-            style_entry(params).draw(work, params, canvas[rows, cols])
-        canvases[name] = canvas
-    return canvases
+            return canvas
+        rows, cols = self.box
+        canvas[: rows.start] = canvas[rows.stop:] = background
+        canvas[rows, : cols.start] = canvas[rows, cols.stop:] = background
+        style_entry(params).draw(self.work, params, canvas[rows, cols])
+        return canvas
 
 
 SMOOTHING_BLOCK_ROWS = 128
