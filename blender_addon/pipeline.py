@@ -24,6 +24,7 @@ import hashlib
 import os
 import re
 import tempfile
+import warnings
 from pathlib import Path
 from typing import NamedTuple
 
@@ -136,7 +137,14 @@ def stylize_last(scene, params: toon_core.StyleParams) -> np.ndarray:
             "Restylize needs a render to work from: click Render Stylized first "
             "(after that, Restylize reuses its passes without rendering again)"
         )
-    return stylize_file(path, params, supersample=max(1, scene.toon.last_supersample))
+    rgba = stylize_file(path, params, supersample=max(1, scene.toon.last_supersample))
+    percent = scene.render.resolution_percentage / 100
+    width, height = int(scene.render.resolution_x * percent), int(scene.render.resolution_y * percent)
+    if rgba.shape[:2] != (height, width):
+        warnings.warn(toon_core.ToonWarning(
+            f"these passes are from a {rgba.shape[1]}x{rgba.shape[0]} render, and the scene now renders at "
+            f"{width}x{height}: click Render Stylized to render them again"))
+    return rgba
 
 
 def show_result(rgba: np.ndarray):

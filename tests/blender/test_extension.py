@@ -13,6 +13,7 @@ import importlib
 import math
 import os
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -544,6 +545,22 @@ def test_restylize_keeps_the_frames_passes_in_memory_until_a_render_replaces_the
     assert bpy.ops.toon.restylize() == {"FINISHED"}
     assert cache.reads == reads + 2
     assert len(renders) == 2
+
+
+def test_restylize_after_the_resolution_changed_says_the_passes_are_out_of_date(extension, renders):
+    pipeline = importlib.import_module(f"{MODULE}.pipeline")
+    scene = tiny_scene()
+    assert bpy.ops.toon.render_stylized() == {"FINISHED"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", toon_core.ToonWarning)
+        pipeline.stylize_last(scene, toon_core.preset("toon"))  # the same size: nothing to say
+    rendered = tuple(bpy.data.images[RESULT].size)
+    scene.render.resolution_x *= 2
+    with pytest.warns(toon_core.ToonWarning, match=r"from a \d+x\d+ render.*now renders at .*Render Stylized"):
+        pipeline.stylize_last(scene, toon_core.preset("toon"))
+    assert bpy.ops.toon.restylize() == {"FINISHED"}  # still shown, with the warning reported
+    assert tuple(bpy.data.images[RESULT].size) == rendered
+    assert len(renders) == 1
 
 
 # --------------------------------------------------------------------------
