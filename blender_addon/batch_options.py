@@ -21,7 +21,7 @@ import argparse
 from pathlib import Path
 from typing import Sequence
 
-from toon_core.batch.job_flags import add_job_arguments
+from toon_core.batch.job_flags import add_job_arguments, negative_frames_joined
 from toon_core.batch.jobs import check_output_pattern
 from toon_core.batch.style_flags import add_style_arguments, positive_int, style_params_from_args
 from toon_core.errors import ToonError
@@ -189,7 +189,7 @@ def parse_options(argv: Sequence[str]) -> argparse.Namespace:
     Both forms give identical namespaces for the same scene and script arguments.
     ``options.style_params`` holds the style name -> parameters to make.
     """
-    argv = list(argv)
+    argv = negative_frames_joined(argv)
     parser = build_parser()
     if is_blender_form(argv):
         blend, scene, args = split_blender_argv(argv)

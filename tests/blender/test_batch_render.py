@@ -144,6 +144,13 @@ def test_both_command_forms_parse_to_identical_options(args):
     assert not batch_options.is_blender_form(["scripts/batch_render.py", "x.blend", "--style", "toon"])
 
 
+def test_a_negative_frame_range_is_taken_as_written_in_both_forms():
+    for argv in (["scripts/batch_render.py", "x.blend", "--frames", "-3--1"],
+                 ["blender", "-b", "x.blend", "--python", "scripts/batch_render.py", "--", "--frames", "-3--1"]):
+        options = batch_options.parse_options(argv)
+        assert options.frames == "-3--1"
+
+
 def test_blender_scene_flag_and_style_flags_reach_the_options():
     options = batch_options.parse_options(
         ["blender", "-b", "--factory-startup", "s.blend", "-S", "Shot 2", "-P", "batch_render.py", "--",

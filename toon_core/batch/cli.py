@@ -26,7 +26,7 @@ from ..errors import ParameterError, ToonError
 from ..pass_roles import PASSES_ROLES
 from ..io.exr import DEFAULT_MAX_PIXELS
 from ..styles.params import PRESETS, parameter_specs
-from .job_flags import add_job_arguments
+from .job_flags import add_job_arguments, negative_frames_joined
 from .jobs import FAILED, INTERRUPTED, OK, USAGE, FrameResult, Tally, plan_jobs, skip_existing
 from .progress import Progress
 from .runner import cpu_count, run_jobs, threads_per_process, worker_count
@@ -252,10 +252,7 @@ def _sigterm_as_interrupt():
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    argv = list(sys.argv[1:] if argv is None else argv)
-    for at in range(len(argv) - 1, 0, -1):  # "--frames -3--1": argparse would take the range for an option
-        if argv[at - 1] == "--frames" and re.match(r"-\d", argv[at]):
-            argv[at - 1:at + 1] = [f"--frames={argv[at]}"]
+    argv = negative_frames_joined(sys.argv[1:] if argv is None else argv)
     try:
         args = parser.parse_args(argv)
         return args.run(args)

@@ -18,11 +18,23 @@ or more, ``--threads``, ``--jobs`` and ``--worker-timeout`` positive.
 from __future__ import annotations
 
 import argparse
+import re
+from typing import Sequence
 
 from .farm import WORKER_TIMEOUT, address_problem
 from .style_flags import positive_int
 
 __all__ = ["add_job_arguments", "non_negative_int", "positive_seconds", "scheduler_address"]
+
+
+def negative_frames_joined(argv: Sequence[str]) -> list[str]:
+    """``argv`` with ``--frames -3--1`` written ``--frames=-3--1`` (argparse takes a value that starts
+    with ``-`` and a digit for an option), so negative frame ranges work as written."""
+    argv = list(argv)
+    for at in range(len(argv) - 1, 0, -1):
+        if argv[at - 1] == "--frames" and re.match(r"-\d", argv[at]):
+            argv[at - 1:at + 1] = [f"--frames={argv[at]}"]
+    return argv
 
 
 def non_negative_int(text: str) -> int:
