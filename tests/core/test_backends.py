@@ -115,3 +115,16 @@ def test_without_numba_the_reference_runs_with_one_warning_saying_why():
     assert chosen == "numpy"
     assert count == "1", done.stdout
     assert "Numba could not be imported" in message and "NumPy reference" in message
+
+
+@pytest.mark.parametrize("size", [(1, 1), (1, 7), (7, 1), (2, 2), (3, 5)], ids=lambda s: f"{s[0]}x{s[1]}")
+@pytest.mark.parametrize("chosen", ["numba", "numpy"])
+def test_every_style_draws_every_image_size_from_one_pixel_up(monkeypatch, size, chosen):
+    monkeypatch.setenv(BACKEND_VARIABLE, chosen)
+    height, width = size
+    big = still_life(64, 48)  # a crop of a real frame: foreground, lines and light in a few pixels
+    passes = big.crop(slice(20, 20 + height), slice(30, 30 + width))
+    pictures = toon_core.stylize_many(passes, {name: name for name in toon_core.PRESETS})
+    for name, picture in pictures.items():
+        assert picture.shape == (height, width, 4), name
+        assert np.isfinite(picture).all() and picture.min() >= 0 and picture.max() <= 1, name
