@@ -40,7 +40,8 @@ def _sphere(rays, centre, radius):
     disc = b * b - (centre @ centre - radius * radius)
     t = np.where(disc >= 0, b - np.sqrt(np.maximum(disc, 0)), np.inf).astype(np.float32)
     t = np.where(t > 0, t, np.inf)
-    normal = (rays * t[..., None] - centre) / radius
+    with np.errstate(invalid="ignore"):  # a missed ray: 0 x inf, chosen away by the nearest hit
+        normal = (rays * t[..., None] - centre) / radius
     return t, normal
 
 
@@ -69,7 +70,7 @@ def _box(rays, centre, half_size, angle_degrees):
 def _floor(rays, height, extent):
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(rays[..., 1] < 0, height / rays[..., 1], np.inf).astype(np.float32)
-    point = rays * t[..., None]
+        point = rays * t[..., None]  # a ray that misses: 0 x inf, outside the floor either way
     inside = (np.abs(point[..., 0]) < extent) & (point[..., 2] > -extent * 2.5)
     t = np.where(inside, t, np.inf)
     normal = np.zeros_like(rays)
