@@ -106,7 +106,6 @@ def main() -> int:
         child(*args.child)
         return 0
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from toon_core.io.exr import write_passes
     from toon_core.synthetic import still_life
 
