@@ -36,7 +36,7 @@ import numpy as np
 from ..backends import compiled_as
 from ..colour import luminance, srgb_decode, srgb_encode
 from .hatch_strokes import (  # noqa: F401  (re-exported: the hatch's public names)
-    ROUNDING, _anchored_ink, _strokes, direction_angles, level_of_detail, screen_phase, stroke_ink,
+    _anchored_ink, _strokes, direction_angles, level_of_detail, screen_phase, stroke_ink,
 )
 from .hatch_tone import (  # noqa: F401
     FIRST_SLOPES, MAX_INK, SECOND_SLOPE, TONE_STEPS, _tabulated_coverages, coverage_tables,

@@ -39,10 +39,6 @@ def direction_angles(angle: float) -> tuple[float, float, float]:
     return (angle, angle + 90.0, angle + 45.0)
 
 
-ROUNDING = np.float32(1.5 * 2 ** 23)
-"""Added to a float32 below 2^22 in size, rounds it to a whole number (round half to even, as np.rint)."""
-
-
 def _strokes(phase: np.ndarray, reach, coverage: np.ndarray, thinning: np.ndarray | None = None) -> np.ndarray:
     """Ink of strokes at the whole values of ``phase`` (1-D float32, overwritten); see :func:`stroke_ink`.
 
@@ -56,19 +52,13 @@ def _strokes(phase: np.ndarray, reach, coverage: np.ndarray, thinning: np.ndarra
     ``clip((h / 2 - d) P / F + 1/2, 0, min(h P / F, 1))``: each stroke's total ink is its
     width wherever it falls between pixel centres.
     """
-    if thinning is None:
-        nearest = np.rint(phase)
-    else:
-        # adding 1.5 x 2^23 rounds |phase| < 2^22 to a whole number held in the low mantissa
-        # bits (beyond, float32 phases have no precision left anyway): its bit 0, the parity,
-        # shifted to the sign bit
-        shifted = np.add(phase, ROUNDING)
-        parity = np.left_shift(shifted.view(np.int32), np.int32(31))
-        nearest = np.subtract(shifted, ROUNDING, out=shifted)
+    nearest = np.rint(phase)
+    if thinning is not None:
+        odd = np.fmod(nearest, np.float32(2)) != 0  # the nearest stroke is an odd one: it thins
+        width = np.where(odd, -thinning, thinning)
     distance = np.subtract(phase, nearest, out=phase)
     np.abs(distance, out=distance)
     if thinning is not None:
-        width = np.bitwise_xor(thinning.view(np.int32), parity, out=parity).view(np.float32)
         width += np.float32(1)
         width *= coverage
     else:
@@ -139,21 +129,14 @@ def level_of_detail(scaled_gradient: np.ndarray, spacing: float):
     is exactly ``spacing`` at every depth: a dolly changes the strokes' width and
     weight, never their spacing.
 
-    spacing x gradient = m x 2^e with m in [0.5, 1) (``np.frexp``), read from the
-    float32 bits: scale = 2^(1 - e) (biased exponent 254 - (e + 126)), so the
-    period is spacing / (2 m), and q = 2 m - 1.  ``scaled_gradient`` is overwritten.  A zero
-    gradient draws the finest level (scale 2, m = 0.5), as frexp(0) would.
+    spacing x gradient = m x 2^e with m in [0.5, 1) (``np.frexp``): scale = 2^(1 - e), so
+    the period is spacing / (2 m), and q = 2 m - 1.  A zero (or subnormal) gradient draws
+    the finest level (scale 2, m = 0.5).
     """
-    mantissa = scaled_gradient
-    bits = mantissa.view(np.int32)
-    exponent = np.bitwise_and(bits, np.int32(0x7F800000))
-    flat = (exponent == 0) if exponent.size and exponent.min() == 0 else None
-    np.bitwise_and(bits, np.int32(0x007FFFFF), out=bits)
-    np.bitwise_or(bits, np.int32(0x3F000000), out=bits)
-    scale = np.subtract(np.int32(0x7F000000), exponent, out=exponent).view(np.float32)
-    if flat is not None:
-        scale[flat] = 2
-        mantissa[flat] = 0.5
+    flat = np.abs(scaled_gradient) < np.finfo(np.float32).tiny
+    mantissa, exponent = np.frexp(np.where(flat, np.float32(0.5), scaled_gradient))  # flat: m 0.5, e 0
+    mantissa = np.abs(mantissa).astype(np.float32, copy=False)
+    scale = np.ldexp(np.float32(1), 1 - exponent).astype(np.float32, copy=False)
     thinning = np.add(mantissa, mantissa, out=mantissa)
     thinning -= np.float32(1)
     return scale, thinning

@@ -53,9 +53,7 @@ def _one_sided_steps(z: np.ndarray, out_cols: np.ndarray, out_rows: np.ndarray) 
         # (f + b) / 2 - copysign(|f - b|, f + b) / 2
         inner = np.add(forward, backward, out=target[step:-step])
         spread = np.subtract(forward, backward)
-        bits = spread.view(np.int32)  # copysign(|f - b|, f + b) on the bits (np.copysign is slow)
-        np.bitwise_and(bits, np.int32(0x7FFFFFFF), out=bits)
-        bits |= np.bitwise_and(inner.view(np.int32), np.int32(-0x80000000))
+        np.copysign(np.abs(spread, out=spread), inner, out=spread)
         inner -= spread
         inner *= np.float32(0.5)
         target[:step] = steps[:step]
@@ -234,10 +232,9 @@ class SurfaceFrame:
                 rws = z_rows * slope + (z * axr + bxr) * r0 + (z * ayr + byr) * r1
             frame.append((coordinate, cols, rws))
         for (coordinate, cols, rws), flip in zip(frame, (flip_u, flip_v)):
-            if flip.any():  # the frame's signs: the sign bits flipped where ``flip``
-                sign = np.left_shift(flip.astype(np.int32), np.int32(31))
+            if flip.any():  # the frame's signs: negated where ``flip``
                 for values in (coordinate, cols, rws):
-                    np.bitwise_xor(values.view(np.int32), sign, out=values.view(np.int32))
+                    np.negative(values, out=values, where=flip)
         (u, uc, ur), (v, vc, vr) = frame
         return u, v, uc, ur, vc, vr
 
